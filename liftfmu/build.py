@@ -39,29 +39,29 @@ from xml.etree import ElementTree as ET
 
 import pythonfmu
 
+from orchestrator.errors import ToolError
+from orchestrator.files import atomic_write
+
+from .catalog import FMUS as CATALOG
+from .catalog import python_fmus
+
 PACKAGE_DIR = Path(__file__).resolve().parent
 PROJECT_DIR = PACKAGE_DIR.parent
 DEFAULT_FMU_DIR = PROJECT_DIR / "fmus"
 
-# FMU name -> (model module, slave module, slave class)
-FMUS: Dict[str, Tuple[str, str]] = {
-    "Plant": ("plant", "Plant"),
-    "Controller": ("controller", "Controller"),
-    "Operator": ("operator", "Operator"),
-    "ComfortSensor": ("comfort", "ComfortSensor"),
-}
+# the FMUs built here: those of the table made from a pythonfmu slave
+FMUS = tuple(e.name for e in python_fmus())
 
 _VENDORED_SUBPACKAGES = ("models", "slaves")
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 _PYTHONFMU_DIR = Path(pythonfmu.__file__).resolve().parent
 
 
-class BuildError(RuntimeError):
-    """An FMU could not be built, or failed validation (``problems`` lists why)."""
+class BuildError(ToolError):
+    """An FMU could not be built, or failed validation (``problems`` lists why; exit 1)."""
 
     def __init__(self, message: str, problems: Iterable[str] = ()):
-        self.problems = list(problems)
-        super().__init__(message + "".join(f"\n  - {p}" for p in self.problems))
+        super().__init__(message + "".join(f"\n  - {p}" for p in problems), problems)
 
 
 @dataclass(frozen=True)
@@ -97,6 +97,7 @@ def _pythonfmu_init() -> bytes:
         b"from .fmi2slave import Fmi2Slave\n"
         b"from .variables import Boolean, Integer, Real, String\n"
         b"from .default_experiment import DefaultExperiment\n"
+        + f"__version__ = {pythonfmu.__version__!r}\n".encode()
     )
 
 
@@ -246,15 +247,13 @@ def build_fmu(
 ) -> BuiltFmu:
     """Build ``<out_dir>/<fmu_name>.fmu`` from the slave in ``source_dir`` (a liftfmu package tree).
 
-    ``extra_files`` maps archive paths (e.g. ``extra/...``, ``documentation/...``) to content.
+    ``extra_files`` maps archive paths (e.g. ``extra/...``, ``documentation/...``) to content
+    (the application passes the FMU's reference results, FMI-LS-REF layout).
     The FMU is written atomically and validated with fmpy; problems are returned, not raised.
     """
     if fmu_name not in FMUS:
         raise BuildError(f"unknown FMU {fmu_name!r}: the FMUs are {', '.join(FMUS)}")
-    model_module, slave_class = FMUS[fmu_name]
-    if extra_files is None:  # the FMU's reference results (tests/references/fmus/<Name>/), FMI-LS-REF layout
-        from .regress import reference_extra_files
-        extra_files = reference_extra_files(fmu_name)
+    model_module, slave_class = CATALOG[fmu_name].model, CATALOG[fmu_name].slave
     source_dir = Path(source_dir).resolve()
     files = _source_files(source_dir)
     digest = _digest(fmu_name, files)
@@ -283,8 +282,6 @@ def build_fmu(
             _zip_write(zf, f"resources/{package}/{rel}", content)
         for arcname, content in sorted((extra_files or {}).items()):
             _zip_write(zf, arcname, content)
-    from orchestrator.results import atomic_write
-
     atomic_write(target, buffer.getvalue())
     return BuiltFmu(fmu_name, target, digest, tuple(validate(target)))
 
@@ -321,6 +318,7 @@ def validate(path: Path) -> List[str]:
         return [f"{path}: cannot be read as an FMU ({exc})"]
 
 
-def build_all(out_dir: Path = DEFAULT_FMU_DIR, names: Iterable[str] = tuple(FMUS)) -> List[BuiltFmu]:
-    """Build every FMU (or those named); each is validated."""
-    return [build_fmu(name, out_dir) for name in names]
+def build_all(out_dir: Path = DEFAULT_FMU_DIR, names: Iterable[str] = FMUS,
+              extra_files: Optional[Dict[str, Dict[str, bytes]]] = None) -> List[BuiltFmu]:
+    """Build every FMU (or those named); each is validated. extra_files: FMU name -> its extra files."""
+    return [build_fmu(name, out_dir, extra_files=(extra_files or {}).get(name)) for name in names]

@@ -20,18 +20,17 @@ from pathlib import Path
 from typing import Dict, List, Tuple
 
 from orchestrator import Scenario
+from orchestrator.errors import ConfigError
 from orchestrator.container import write_container
 from orchestrator.ssp import write_ssp
 
 from .run import load
 
 
-class ExportError(ValueError):
-    """The scenario cannot be exported as asked (``problems`` says why)."""
+class ExportError(ConfigError):
+    """The scenario cannot be exported as asked (``problems`` says why; exit 2)."""
 
-    def __init__(self, problems):
-        self.problems = list(problems)
-        super().__init__("\n".join(self.problems))
+    kind = "export"
 
 
 def _parts(scenario: Scenario):

@@ -38,11 +38,13 @@ from typing import Dict, List, Tuple
 from xml.dom.minidom import parseString
 from xml.etree import ElementTree as ET
 
+from orchestrator.files import atomic_write
+
 from .build import DEFAULT_FMU_DIR, PACKAGE_DIR, BuildError, BuiltFmu, _zip_write, fix_model_description, validate
 from .models import controller as _model
 from .models.variables import BOOLEAN, INTEGER, REAL, STRING, Var
 
-FMU_NAME = "ControllerNative"
+FMU_NAME = "ControllerNative"  # its entry in liftfmu.catalog.FMUS (builder "native")
 NATIVE_DIR = PACKAGE_DIR / "native"
 SOURCE_FILES = ("controller.c", "fmi2.c")  # compiled, in this order
 HEADER_FILES = ("controller.h",)
@@ -366,8 +368,6 @@ def build_native(out_dir: Path = DEFAULT_FMU_DIR, interface=None) -> BuiltFmu:
         _zip_write(zf, f"binaries/linux64/{FMU_NAME}.so", binary, executable=True)
         for name in sorted(sources):
             _zip_write(zf, f"sources/{name}", sources[name])
-    from orchestrator.results import atomic_write
-
     atomic_write(target, buffer.getvalue())
     problems = [f"{COMPILER}: {line}" for line in messages.splitlines() if line.strip()]
     problems += validate(target)

@@ -9,7 +9,8 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
-from orchestrator.results import atomic_write
+from orchestrator.errors import ConfigError
+from orchestrator.files import atomic_write
 
 # panels of the default plot: (title, unit, signals)
 DEFAULT_PANELS = (
@@ -21,8 +22,10 @@ DEFAULT_PANELS = (
 )
 
 
-class PlotError(ValueError):
-    """The result folder or the signals asked for are not there."""
+class PlotError(ConfigError):
+    """The result folder or the signals asked for are not there (exit 2)."""
+
+    kind = "plot request"
 
 
 def read_signals(csv_path: Path) -> Dict[str, np.ndarray]:

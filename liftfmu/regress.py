@@ -19,7 +19,6 @@ Cases (see ``orchestrator/regress.py`` for the files and the two criteria):
 
 The references of the FMUs travel inside them: :func:`reference_extra_files` gives
 ``liftfmu build`` the FMI-LS-REF layout (``extra/org.fmi-standard.fmi-ls-ref/``).
-This module imports only the standard library at import time: the build imports it.
 """
 
 from __future__ import annotations
@@ -30,9 +29,14 @@ import time
 from pathlib import Path
 from typing import Dict, List, Optional
 
-from .build import DEFAULT_FMU_DIR, FMUS, PROJECT_DIR
+from orchestrator import regress as rg
+from orchestrator.errors import listing
 
-REFERENCE_DIR = PROJECT_DIR / "tests" / "references"
+from .build import DEFAULT_FMU_DIR
+from .catalog import python_fmus
+from .provision import REFERENCE_DIR, build, ensure_fmus
+from .run import SCENARIO_DIR, load, model_check, shipped_scenarios
+
 PLOT_DIR = Path("results") / "regress"
 SOURCE_SCENARIO = "default"
 SCENARIO_REF_EVERY = 5  # a reference row every 5 recorded rows: 50 ms at the 10 ms output interval
@@ -53,49 +57,20 @@ SCENARIO_SIGNALS = (
     "sensor.a_v_running",
 )
 
-# FMU -> (component in the system, reference signals, start values on top of the scenario's)
-FMU_CASES = {
-    "Plant": ("plant", ("x", "v", "a", "theta", "omega", "patient_ax", "patient_az", "F_motor_applied",
-                        "F_friction", "energy"), {"substeps": 10}),
-    "Controller": ("controller", ("v_d", "F_motor", "F_user_filtered", "admittance_damping"), {}),
-    "Operator": ("operator", ("F_user",), {}),
-    "ComfortSensor": ("sensor", ("aw_x", "aw_y", "aw_z", "a_v", "a_v_running", "mtvv", "vdv", "crest_factor",
-                                 "aw_x_inst", "aw_z_inst"), {}),
-}
-
-
 def _load(path):
-    from .run import load
-
     return load(path, build=False)
 
 
 def cases(fmu_dir: Path = DEFAULT_FMU_DIR) -> list:
-    """Every regression case: the shipped scenarios, then the FMUs (sorted by name)."""
-    from orchestrator.regress import FmuCase, ScenarioCase
-
-    from .commands import shipped_scenarios
-    from .run import SCENARIO_DIR
-
-    out = [ScenarioCase(name=f"scenarios/{p.stem}", stem=p.stem, path=p, loader=_load, signals=SCENARIO_SIGNALS,
-                        ref_every=SCENARIO_REF_EVERY) for p, _ in shipped_scenarios(SCENARIO_DIR)]
-    for name, (component, signals, start_values) in FMU_CASES.items():
-        out.append(FmuCase(name=f"fmus/{name}", stem=name, component=component, fmu=Path(fmu_dir) / f"{name}.fmu",
-                           signals=signals, source=f"scenarios/{SOURCE_SCENARIO}", step=FMU_STEP,
-                           start_values=start_values, ref_every=FMU_REF_EVERY))
+    """Every regression case: the shipped scenarios, then the FMUs of the table (in its order)."""
+    out = [rg.ScenarioCase(name=f"scenarios/{p.stem}", stem=p.stem, path=p, loader=_load, signals=SCENARIO_SIGNALS,
+                           ref_every=SCENARIO_REF_EVERY) for p, _ in shipped_scenarios(SCENARIO_DIR)]
+    for entry in python_fmus():
+        out.append(rg.FmuCase(name=f"fmus/{entry.name}", stem=entry.name, component=entry.component,
+                              fmu=Path(fmu_dir) / entry.file_name, signals=entry.reference_signals,
+                              source=f"scenarios/{SOURCE_SCENARIO}", step=FMU_STEP,
+                              start_values=dict(entry.reference_start_values), ref_every=FMU_REF_EVERY))
     return out
-
-
-def reference_extra_files(fmu_name: str, ref_dir: Path = REFERENCE_DIR) -> Dict[str, bytes]:
-    """The FMU's own reference (``<ref_dir>/fmus/<Name>/``) as FMI-LS-REF files for ``build_fmu``; {} if none."""
-    folder = Path(ref_dir) / "fmus" / fmu_name
-    files = {p.name: p.read_bytes() for p in sorted(folder.glob(f"{fmu_name}_*")) if p.is_file()} \
-        if folder.is_dir() else {}
-    if not files:
-        return {}
-    from orchestrator.regress import ls_ref_files
-
-    return ls_ref_files({fmu_name: files})
 
 
 def run(pattern=None, update: bool = False, overrides: Optional[List[str]] = None,
@@ -105,11 +80,6 @@ def run(pattern=None, update: bool = False, overrides: Optional[List[str]] = Non
 
     pattern: a case name pattern or a list of them (a case runs when any matches).
     """
-    from orchestrator import regress as rg
-    from orchestrator.errors import listing
-
-    from .run import ensure_fmus, model_check
-
     out = out or sys.stdout
     err = sys.stderr
     t0 = time.perf_counter()
@@ -157,12 +127,9 @@ def run(pattern=None, update: bool = False, overrides: Optional[List[str]] = Non
               f"{len(changes) - len(changed)} unchanged ({time.perf_counter() - t0:.1f} s)", file=out)
         rebuilt = sorted({c.case.split("/", 1)[1] for c in changed if c.case.startswith("fmus/")})
         if rebuilt and ref_dir.resolve() == REFERENCE_DIR.resolve():
-            from .build import build_fmu
-
             for name in rebuilt:  # the FMUs carry their references: rebuild those whose reference changed
-                if name in FMUS:
-                    built = build_fmu(name, DEFAULT_FMU_DIR)
-                    print(f"rebuilt {built.path} (its reference inside)", file=out)
+                built = build(name, DEFAULT_FMU_DIR)
+                print(f"rebuilt {built.path} (its reference inside)", file=out)
         return 0
 
     outcomes = rg.check_cases(cases, names, ref_dir, overrides=values,

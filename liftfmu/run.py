@@ -16,29 +16,31 @@ metrics and a plot are written beside the signals.
 from __future__ import annotations
 
 import json
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, Iterable, Optional, Sequence
+from typing import Any, Dict, Optional, Sequence
 
 from orchestrator import RunError, Scenario, load_scenario, simulate
-from orchestrator.results import atomic_write
+from orchestrator.errors import ConfigError, ScenarioError
+from orchestrator.files import atomic_write
+from orchestrator.system import fmu_info
 
 from . import metrics as _metrics
-from .build import DEFAULT_FMU_DIR, FMUS, PACKAGE_DIR, PROJECT_DIR, build_fmu
-from .models import comfort, controller, operator, plant
+from .build import PROJECT_DIR
+from .catalog import FMUS, implementations
+from .models import operator
+from .models.variables import ParameterError
+from .slaves.pythonfmu_compat import is_generic_error_line
+from .provision import ensure_fmus, provide  # noqa: F401 (ensure_fmus: part of this module's API)
 
 SCENARIO_DIR = PROJECT_DIR / "scenarios"
-DEFAULT_SYSTEM = SCENARIO_DIR / "systems" / "floor_lift.toml"
+DEFAULT_SYSTEM_NAME = Path("systems") / "floor_lift.toml"
+DEFAULT_SYSTEM = SCENARIO_DIR / DEFAULT_SYSTEM_NAME
 DEFAULT_SCENARIO = SCENARIO_DIR / "default.toml"
 
 # FMU model name -> the model module behind it (its declarations check the FMU's values)
-MODELS = {
-    "Plant": plant,
-    "Controller": controller,
-    "ControllerNative": controller,
-    "Operator": operator,
-    "ComfortSensor": comfort,
-}
+MODELS = {name: entry.module for name, entry in FMUS.items()}
 
 
 def model_check(component: str, model_name: str, variable: str, value: Any) -> Optional[str]:
@@ -51,18 +53,19 @@ def model_check(component: str, model_name: str, variable: str, value: Any) -> O
     return f"{component}.{problem}" if problem else None
 
 
-IMPLEMENTATIONS = {"Controller": {"python": "Controller.fmu", "native": "ControllerNative.fmu"}}
-IMPLEMENTATIONS["ControllerNative"] = IMPLEMENTATIONS["Controller"]
-
-
 def implementation_fmu(component: str, fmu: Path, name: str) -> Path:
-    """The orchestrator's hook for ``<component>.implementation``: python or native (the controller)."""
+    """The orchestrator's hook for ``<component>.implementation``: the FMU of that implementation.
+
+    The choices come from the table (:func:`liftfmu.catalog.implementations`): the FMU
+    of another implementation lies beside the component's FMU, built there when needed.
+    """
     model = _model_name(fmu)
-    choices = IMPLEMENTATIONS.get(model, {"python": Path(fmu).name})
+    choices = implementations(model) or {"python": Path(fmu).stem}
     if name not in choices:
         raise ValueError(f"{name!r} is not an implementation of {component} ({model}); must be one of "
                          + ", ".join(repr(c) for c in choices))
-    target = Path(fmu).parent / choices[name]
+    target = Path(fmu).parent / f"{choices[name]}.fmu"
+    provide(target)
     if not target.is_file():
         raise ValueError(f"{target} does not exist: build it with `liftfmu build --native`")
     return target
@@ -70,8 +73,6 @@ def implementation_fmu(component: str, fmu: Path, name: str) -> Path:
 
 def _cross_checks(scenario: Scenario) -> Sequence[str]:
     """Checks between parameters of one component (e.g. b_min <= b_max), as the FMU will make them."""
-    from .models.variables import ParameterError
-
     problems = []
     for comp in scenario.system.components:
         model_name = _model_name(comp.fmu)
@@ -94,57 +95,28 @@ def _cross_checks(scenario: Scenario) -> Sequence[str]:
 
 
 def _model_name(fmu_path: Path) -> str:
-    from orchestrator import fmu_info
-
     return fmu_info(fmu_path).model_name
 
 
-def _sources(source_dir: Path = PACKAGE_DIR) -> Iterable[Path]:
-    """What an FMU is made of: the code it carries, its build, the references it carries."""
-    for sub in ("models", "slaves"):
-        yield from (source_dir / sub).glob("*.py")
-    yield PACKAGE_DIR / "build.py"
-    yield PACKAGE_DIR / "regress.py"
-    yield from (PROJECT_DIR / "tests" / "references" / "fmus").glob("*/*")
+def default_system(scenario_path: Path) -> Path:
+    """The system of a scenario with no ``system`` key: ``systems/floor_lift.toml`` beside it, else the shipped one."""
+    beside = Path(scenario_path).resolve().parent / DEFAULT_SYSTEM_NAME
+    return beside if beside.is_file() else DEFAULT_SYSTEM
 
 
-def ensure_fmus(fmu_dir: Path = DEFAULT_FMU_DIR, quiet: bool = False, native: Optional[bool] = None) -> Sequence[Path]:
-    """Build every FMU that is missing or older than the code it carries; return those built.
-
-    native: also the C controller (ControllerNative.fmu); default: when gcc is there.
-    """
-    from .build import BuildError
-
-    newest = max(p.stat().st_mtime for p in _sources())
-    built = []
-    if native is None:
-        from .native import native_available
-
-        native = native_available()
-    if native:
-        from .native import NATIVE_DIR, build_native
-
-        target = Path(fmu_dir) / "ControllerNative.fmu"
-        newest_c = max([newest] + [p.stat().st_mtime for p in NATIVE_DIR.glob("*.[ch]")]
-                       + [(PACKAGE_DIR / "native.py").stat().st_mtime])
-        if not (target.is_file() and target.stat().st_mtime >= newest_c):
-            result = build_native(fmu_dir)
-            if result.problems:
-                raise BuildError(f"{result.path} failed validation", result.problems)
-            if not quiet:
-                print(f"built {result.path}")
-            built.append(result.path)
-    for name in FMUS:
-        path = Path(fmu_dir) / f"{name}.fmu"
-        if path.is_file() and path.stat().st_mtime >= newest:
+def shipped_scenarios(folder: Path):
+    """(path, description) of every scenario file in a folder, sorted by name."""
+    out = []
+    for path in sorted(Path(folder).glob("*.toml")):
+        try:
+            with open(path, "rb") as f:
+                data = tomllib.load(f)
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            out.append((path, f"(unreadable: {exc})"))
             continue
-        result = build_fmu(name, fmu_dir)
-        if result.problems:
-            raise BuildError(f"{result.path} failed validation", result.problems)
-        if not quiet:
-            print(f"built {result.path}")
-        built.append(result.path)
-    return built
+        if "experiment" in data:
+            out.append((path, data.get("description", "")))
+    return out
 
 
 @dataclass(frozen=True)
@@ -156,23 +128,14 @@ class Outcome:
     files: Dict[str, Path]
 
 
-class ScenarioCheckError(ValueError):
-    """Problems found in a scenario before it ran (``problems`` lists them all)."""
-
-    def __init__(self, problems):
-        self.problems = list(problems)
-        super().__init__("\n".join(self.problems))
+ScenarioCheckError = ScenarioError  # problems found in a scenario before it ran (the orchestrator's class)
 
 
 def load(path, build: bool = True) -> Scenario:
-    """Parse and validate a scenario against the floor-lift FMUs (built first when needed)."""
-    if build:
-        ensure_fmus(quiet=True)
-    from orchestrator import ConfigError
-
+    """Parse and validate a scenario against the floor-lift FMUs (built first when missing or stale)."""
     try:
-        scenario = load_scenario(path, default_system=DEFAULT_SYSTEM, checks=model_check,
-                                 implementations=implementation_fmu)
+        scenario = load_scenario(path, default_system=default_system(path), checks=model_check,
+                                 implementations=implementation_fmu, provide=provide if build else None)
     except ConfigError as exc:
         raise ScenarioCheckError(exc.problems) from None
     scenario = _resolve_files(scenario)
@@ -185,8 +148,6 @@ def load(path, build: bool = True) -> Scenario:
 def _with_metric_signals(scenario: Scenario) -> Scenario:
     """Record, besides what the scenario asks, the signals the paper's metrics are computed from."""
     import dataclasses
-
-    from orchestrator import fmu_info
 
     wanted = list(scenario.signals)
     for name in _metrics.DEFAULT_SIGNALS.values():
@@ -215,8 +176,10 @@ def _resolve_files(scenario: Scenario) -> Scenario:
     return dataclasses.replace(scenario, parameters=parameters) if changed else scenario
 
 
-class OutputFolderError(ValueError):
-    """The output folder cannot be used (exists as a file, cannot be created)."""
+class OutputFolderError(ConfigError):
+    """The output folder cannot be used (exists as a file, cannot be created): exit 2."""
+
+    kind = "output folder"
 
 
 def check_output_folder(out: Path) -> None:
@@ -240,18 +203,23 @@ def target_of(scenario: Scenario) -> Optional[float]:
     return None
 
 
-def run_scenario(path, out_dir=None, plot: bool = True, build: bool = True) -> Outcome:
+def run_scenario(path, out_dir=None, plot: bool = True, build: bool = True,
+                 overrides: Sequence[str] = ()) -> Outcome:
     """Validate and run one scenario; write signals.csv, metrics.json, run.json and plot.png to out_dir.
 
+    overrides: ``"component.parameter=value"`` items (``liftfmu run --set``).
     Raises ScenarioCheckError (bad scenario) or orchestrator.RunError (a failed run;
     its incomplete results are written to out_dir first).
     """
+    if overrides:  # TODO(issue 9, scenarios as values): in progress in this session
+        from orchestrator.errors import UsageError
+        raise UsageError(["--set on run is not available yet"])
     scenario = load(path, build=build)
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         check_output_folder(out)
     try:
-        result = simulate(scenario, out_dir=out)
+        result = simulate(scenario, out_dir=out, generic_log_message=is_generic_error_line)
     except RunError:
         if out is not None:  # what an earlier run left there no longer describes this folder
             for stale in ("metrics.json", "plot.png"):

@@ -13,7 +13,8 @@ It knows nothing about the models it runs: any co-simulation FMUs and connection
 from .errors import ConfigError, RunError, ScenarioError, SystemFileError
 from .master import simulate
 from .results import LogRecord, Result, write_results
-from .scenario import Event, Experiment, Scenario, check_value, load_scenario
+from .scenario import Event, Experiment, Scenario, load_scenario
+from .values import check_value
 from .system import Component, Connection, FmuInfo, System, VariableInfo, fmu_info, load_system
 
 __all__ = [

@@ -267,7 +267,7 @@ def _rewrite_fixed(raw: Path, target: Path) -> None:
     Also leaves out anything fmpy's ``shutil.make_archive`` may have put in the zip
     from its own output (it archives ``unzipdir`` into ``unzipdir/Container.zip``).
     """
-    from .results import atomic_file
+    from .files import atomic_file
 
     with zipfile.ZipFile(raw) as zin, atomic_file(target) as f, zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED) as zout:
         names = [n for n in zin.namelist() if n not in ("Container.zip",) and not n.endswith("/")]

@@ -1,27 +1,64 @@
-"""Error classes of the orchestrator.
+"""The one error hierarchy of the tools built on the orchestrator.
 
-Configuration errors (a system file, a scenario file) gather every problem found and
-report them together: ``problems`` is the list, each naming the file, the key and what
-is allowed. A run that fails raises :class:`RunError`, naming the component, the
-variable (if any) and the simulation time.
+Every error a user can meet derives from :class:`ToolError`, which carries the exit
+code a command line returns for it and the list of problems it reports; a command
+line maps them once (``print(exc.report()); return exc.exit_code``). A traceback is
+for bugs only.
+
+- :class:`ConfigError` (exit 2): a file, a key or a value a user wrote is not allowed.
+  It gathers every problem found and reports them together, each naming the file, the
+  key and what is allowed.
+- :class:`RunError` (exit 1): a run failed, naming the component, the variable (if
+  any) and the simulation time.
 """
 
 from __future__ import annotations
 
 import difflib
-from typing import Iterable, Optional
+from typing import Iterable, List, Optional
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 
-class ConfigError(ValueError):
-    """Base of the configuration errors: ``problems`` lists every problem found."""
+class ToolError(Exception):
+    """Base of every error reported to a user: ``problems`` (one or more lines) and ``exit_code``."""
+
+    exit_code = EXIT_FAILED
+
+    def __init__(self, message: str, problems: Iterable[str] = ()):
+        self.problems: List[str] = list(problems) or [message]
+        self.notes: List[str] = []  # what a caller adds on the way up (where partial results are)
+        super().__init__(message)
+
+    def report(self) -> str:
+        """What a command line prints: the message, then every problem on its own line, then the notes."""
+        lines = [f"error: {self}"]
+        if self.problems != [str(self)]:
+            lines += [f"  - {p}" for p in self.problems]
+        return "\n".join(lines + self.notes)
+
+
+class ConfigError(ToolError, ValueError):
+    """Base of the configuration errors: ``problems`` lists every problem found (exit 2)."""
 
     kind = "configuration"
+    exit_code = EXIT_USAGE
 
     def __init__(self, problems: Iterable[str]):
-        self.problems = list(problems)
-        n = len(self.problems)
+        problems = [problems] if isinstance(problems, str) else list(problems)
+        n = len(problems)
         head = f"{n} problem{'s' if n != 1 else ''} in the {self.kind}:"
-        super().__init__("\n  - ".join([head] + self.problems))
+        super().__init__("\n  - ".join([head] + problems), problems)
+
+    def report(self) -> str:
+        head = f"error: {len(self.problems)} problem(s) in the {self.kind}:"
+        return "\n".join([head] + [f"  - {p}" for p in self.problems] + self.notes)
+
+
+class UsageError(ConfigError):
+    """A command-line argument is not allowed (exit 2)."""
+
+    kind = "command line"
 
 
 class SystemFileError(ConfigError):
@@ -36,7 +73,7 @@ class ScenarioError(ConfigError):
     kind = "scenario"
 
 
-class RunError(RuntimeError):
+class RunError(ToolError, RuntimeError):
     """A run failed: an FMU returned an error, or a value turned non-finite.
 
     component: the component's name in the system (None if not attributable).

@@ -37,7 +37,7 @@ import shutil
 import tempfile
 import time as _time
 from pathlib import Path
-from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 import fmpy
@@ -45,7 +45,8 @@ from fmpy import fmi2
 from fmpy.fmi1 import FMICallException
 
 from .errors import RunError
-from .results import LogRecord, Result, sha256_file, write_results
+from .files import sha256_file
+from .results import LogRecord, Result, write_results
 from .scenario import Scenario
 
 _CTYPE = {"Real": fmi2.fmi2Real, "Integer": fmi2.fmi2Integer, "Boolean": fmi2.fmi2Boolean}
@@ -278,7 +279,8 @@ class _LogSink:
     as fmpy would.
     """
 
-    def __init__(self):
+    def __init__(self, is_generic: Optional[Callable[[str], bool]] = None):
+        self.is_generic = is_generic
         self.records: List[LogRecord] = []
         self.last: Dict[str, str] = {}  # per instance: the most telling message (see add)
         self._last_status: Dict[str, int] = {}
@@ -303,12 +305,12 @@ class _LogSink:
         _sinks.pop(self.token, None)
 
     def add(self, instance: str, status: int, category: str, message: str) -> None:
-        """Record a message; ``last`` keeps, per instance, the latest message of the highest
-        status seen in a row of messages (so an FMU's own error is not hidden by a generic
-        wrapper line after it, such as pythonfmu's "Fatal py exception encountered")."""
+        """Record a message; ``last`` keeps, per instance, the most telling message: a message
+        the classifier calls generic (a wrapper line that an FMU framework logs after the
+        FMU's own error) does not replace an error or fatal message before it."""
         self.records.append(LogRecord(instance, status, category, message))
         previous = self._last_status.get(instance, -1)
-        generic = message.startswith("Fatal py exception encountered") and message.rstrip().endswith("unknown error")
+        generic = self.is_generic is not None and self.is_generic(message)
         if not (generic and previous >= 3 and instance in self.last):
             self.last[instance] = message
             self._last_status[instance] = status
@@ -336,11 +338,15 @@ _ALLOCATE = fmi2.fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
 _FREE = fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.free)
 
 
-def simulate(scenario: Scenario, out_dir=None, observers: Iterable[Any] = ()) -> Result:
+def simulate(scenario: Scenario, out_dir=None, observers: Iterable[Any] = (),
+             generic_log_message: Optional[Callable[[str], bool]] = None) -> Result:
     """Run a scenario; return its Result (and write it to out_dir when given).
 
     observers: objects with any of ``start(names)``, ``sample(t, values)`` (at every
     recorded row, values in the order of names) and ``finish(result)``.
+    generic_log_message: a classifier of FMU log messages: True for a generic line that
+    an FMU framework logs after the FMU's own error, which a RunError should not show
+    instead of that error (``last_log``).
 
     A run that fails raises RunError (with ``.result`` holding what was recorded, the
     logs included), after writing the incomplete result to out_dir when given.
@@ -352,7 +358,7 @@ def simulate(scenario: Scenario, out_dir=None, observers: Iterable[Any] = ()) ->
     dt = exp.step
     N = exp.n_steps
     every = exp.output_every
-    logs = _LogSink()
+    logs = _LogSink(generic_log_message)
     logs.__enter__()
 
     fmus: Dict[str, Dict[str, str]] = {}

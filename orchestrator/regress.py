@@ -52,8 +52,9 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from .results import atomic_write
+from .files import atomic_write
 from .errors import ConfigError, listing, suggest
+from .values import check_value, parse_literal
 
 DEFAULT_RTOL = 1e-6
 DEFAULT_ATOL_SCALE = 1e-9
@@ -380,19 +381,6 @@ def plot_check(path: Path, check: SignalCheck, result: np.ndarray, reference: np
 # overrides
 
 
-def parse_value(text: str, type_: str):
-    """A command-line literal as a value of an FMI type (ValueError when it does not read)."""
-    if type_ == "Real":
-        return float(text)
-    if type_ == "Integer":
-        return int(text)
-    if type_ == "Boolean":
-        if text.strip().lower() not in ("true", "false", "1", "0"):
-            raise ValueError(text)
-        return text.strip().lower() in ("true", "1")
-    return text
-
-
 def parse_overrides(items: Iterable[str], components: Mapping[str, Sequence[Any]],
                     checks: Optional[Callable] = None) -> Dict[str, Dict[str, Any]]:
     """``["comp.param=value", ...]`` -> {comp: {param: value}}, checked against the FMUs.
@@ -402,8 +390,6 @@ def parse_overrides(items: Iterable[str], components: Mapping[str, Sequence[Any]
     returning a problem or None (as for ``load_scenario``). All problems are gathered in
     one OverrideError.
     """
-    from .scenario import check_value
-
     out: Dict[str, Dict[str, Any]] = {}
     problems: List[str] = []
     for item in items:
@@ -427,7 +413,7 @@ def parse_overrides(items: Iterable[str], components: Mapping[str, Sequence[Any]
                 problems.append(f"{where}: {what}; the parameters of {comp!r} are {listing(params, limit=40)}")
                 break
             try:
-                value = parse_value(text.strip(), v.type)
+                value = parse_literal(text.strip(), v.type)
             except ValueError:
                 problems.append(f"{where}: {text!r} is not {v.type}")
                 break

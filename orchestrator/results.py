@@ -17,18 +17,16 @@ in the same folder, then ``os.replace``):
 
 from __future__ import annotations
 
-import contextlib
-import hashlib
 import json
-import os
 import platform
 import sys
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
+
+from .files import atomic_write
 
 SIGNALS_FILE = "signals.csv"
 INCOMPLETE_FILE = "signals.incomplete.csv"
@@ -89,47 +87,6 @@ class Result:
 
     def logs_of(self, component: str) -> List[LogRecord]:
         return [r for r in self.logs if r.instance == component]
-
-
-def sha256_file(path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
-@contextlib.contextmanager
-def atomic_file(path):
-    """A binary file that replaces ``path`` whole when the block ends, or not at all.
-
-    Written to a temporary file in the same folder, flushed to disk, given the usual
-    permissions (mkstemp's are 0600), then moved over ``path`` with os.replace; on any
-    error the temporary file is removed and ``path`` is left as it was. The folder is
-    created when missing.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            yield f
-            f.flush()
-            os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write(path, data) -> None:
-    """Write ``data`` (bytes, or text as UTF-8) to ``path`` atomically (see atomic_file)."""
-    with atomic_file(path) as f:
-        f.write(data.encode("utf-8") if isinstance(data, str) else data)
 
 
 def csv_text(result: Result) -> str:

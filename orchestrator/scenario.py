@@ -36,7 +36,8 @@ from pathlib import Path
 from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple
 
 from .errors import ScenarioError, SystemFileError, listing, suggest
-from .system import System, VariableInfo, load_system, resolve_variable, unknown_keys
+from .values import check_value
+from .system import Provide, System, VariableInfo, load_system, resolve_variable, unknown_keys
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 ACTIONS = ("set", "bias", "ramp")
@@ -139,37 +140,6 @@ def _on_grid(x: float, step: float) -> bool:
     return abs(q - round(q)) <= _GRID_TOLERANCE * max(1.0, abs(q))
 
 
-def allowed(var: VariableInfo) -> str:
-    """What a variable accepts, in words."""
-    if var.type == "Boolean":
-        return "true or false"
-    if var.type == "String":
-        return "a string"
-    kind = "an integer" if var.type == "Integer" else "a finite number"
-    if var.min is None and var.max is None:
-        return kind
-    lo = "-inf" if var.min is None else f"{var.min:g}"
-    hi = "inf" if var.max is None else f"{var.max:g}"
-    unit = f" {var.unit}" if var.unit else ""
-    return f"{kind} in [{lo}, {hi}]{unit}"
-
-
-def check_value(var: VariableInfo, value: Any) -> Optional[str]:
-    """'<what is wrong>; <what is allowed>' when value does not fit var's type and range, else None."""
-    ok = {
-        "Real": _is_number(value) and math.isfinite(value),
-        "Integer": isinstance(value, int) and not isinstance(value, bool),
-        "Boolean": isinstance(value, bool),
-        "String": isinstance(value, str),
-    }.get(var.type, False)
-    if not ok:
-        return f"{value!r} is not {var.type}; must be {allowed(var)}"
-    if var.type in ("Real", "Integer"):
-        if (var.min is not None and value < var.min) or (var.max is not None and value > var.max):
-            return f"{value!r} is out of range; must be {allowed(var)}"
-    return None
-
-
 def _number(table, key, where, problems, required=True, positive=True) -> Optional[float]:
     if key not in table:
         if required:
@@ -184,7 +154,7 @@ def _number(table, key, where, problems, required=True, positive=True) -> Option
 
 
 def load_scenario(path, default_system=None, checks: Optional[Check] = None,
-                  implementations: Optional[Implementations] = None) -> Scenario:
+                  implementations: Optional[Implementations] = None, provide: Optional[Provide] = None) -> Scenario:
     """Read and validate a scenario (and its system); raise ScenarioError listing every problem.
 
     default_system: the system file to use when the scenario has no ``system`` key.
@@ -194,6 +164,8 @@ def load_scenario(path, default_system=None, checks: Optional[Check] = None,
         called as implementations(component, current FMU path, name) and returns the
         FMU path to use, or raises ValueError with what is allowed. Without it, such a
         key is refused.
+    provide: called with each FMU path the system names before it is read
+        (:data:`orchestrator.system.Provide`).
     """
     path = Path(path).resolve()
     f = str(path)
@@ -255,7 +227,7 @@ def load_scenario(path, default_system=None, checks: Optional[Check] = None,
         sys_path = (path.parent / sys_ref).resolve()
     if sys_path is not None:
         try:
-            system = load_system(sys_path)
+            system = load_system(sys_path, provide=provide)
         except SystemFileError as e:
             problems.extend(e.problems)
 

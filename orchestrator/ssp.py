@@ -368,7 +368,7 @@ def write_ssp(
     if problems:
         raise SspError(problems)
 
-    from .results import atomic_file
+    from .files import atomic_file
 
     with atomic_file(path) as f, zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED) as zf:
         _zwrite(zf, SSD_NAME, ssd)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Mapping, Optional, Tuple
+from typing import Callable, Dict, List, Mapping, Optional, Tuple
 
 import fmpy
 
@@ -201,8 +201,16 @@ def unknown_keys(table: Mapping, allowed, where: str, problems: List[str]) -> No
             problems.append(f"{where}{key}: unknown key{suggest(key, allowed)}; allowed keys are {listing(allowed)}")
 
 
-def load_system(path) -> System:
-    """Read and validate a system file; raise SystemFileError listing every problem."""
+#: Called with the path of each FMU a system names, before the file is read: a tool that
+#: can make FMUs builds a missing or stale one there (any exception it raises propagates).
+Provide = Callable[[Path], None]
+
+
+def load_system(path, provide: Optional[Provide] = None) -> System:
+    """Read and validate a system file; raise SystemFileError listing every problem.
+
+    provide: see :data:`Provide`.
+    """
     path = Path(path).resolve()
     problems: List[str] = []
     data = _read_toml(path, problems)
@@ -244,6 +252,8 @@ def load_system(path) -> System:
             fmu_path = None
         else:
             fmu_path = (path.parent / fmu).resolve()
+            if provide is not None:
+                provide(fmu_path)
             if not fmu_path.is_file():
                 problems.append(f"{f}: {key}.fmu: no such file {str(fmu_path)!r}; must be the path of an "
                                 "existing .fmu file (relative to the system file's folder)")

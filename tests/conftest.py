@@ -34,6 +34,6 @@ def pytest_unconfigure(config):
     liftfmu.cli.exit_without_finalization): the report is printed, the status is pytest's."""
     status = getattr(config, "_liftfmu_exit_status", None)
     if status is not None:
-        from liftfmu.cli import exit_without_finalization
+        from liftfmu.slaves.pythonfmu_compat import exit_without_finalization
 
         exit_without_finalization(status)

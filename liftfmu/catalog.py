@@ -1,0 +1,105 @@
+"""The one table of the FMUs: what each is made of and how the tools use it.
+
+Build, run, regression, bench and the tests derive what they need from :data:`FMUS`.
+Adding an FMU is one entry here, plus its model (``liftfmu/models/<model>.py``) and its
+slave (``liftfmu/slaves/<model>.py``); nothing else names it.
+
+Each entry says:
+
+- ``name``: the FMU's model name, and its file (``fmus/<name>.fmu``);
+- ``model``: the module of :mod:`liftfmu.models` behind it (its ``INTERFACE`` declares
+  every variable; its ``Params`` checks the values an FMU will refuse);
+- ``builder``: ``"pythonfmu"`` (the slave ``liftfmu.slaves.<model>.<slave>`` packed by
+  :mod:`liftfmu.build`) or ``"native"`` (the C source of ``liftfmu/native/``, compiled
+  by :mod:`liftfmu.native`);
+- ``component``: its component's name in the shipped systems (``scenarios/systems/``);
+- ``reference_signals``: the outputs its regression case (the FMU alone, driven by
+  recorded inputs) compares with the committed reference, and
+  ``reference_start_values`` what that case sets on top of the scenario's values;
+- ``implements``: for an alternative implementation of another FMU, that FMU's name
+  and the implementation's name (``("Controller", "native")``): a scenario chooses it by
+  data, ``<component>.implementation = "native"``. Every FMU is the ``"python"``
+  implementation of itself.
+
+Standard library only: the build imports it.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from types import ModuleType
+from typing import Any, Dict, Mapping, Optional, Tuple
+
+PYTHON = "python"  # the implementation name of an FMU built from its Python model
+
+
+@dataclass(frozen=True)
+class FmuEntry:
+    """One FMU of the project (see the module docstring for the fields)."""
+
+    name: str
+    model: str
+    component: str
+    slave: Optional[str] = None
+    builder: str = "pythonfmu"
+    reference_signals: Tuple[str, ...] = ()
+    reference_start_values: Mapping[str, Any] = field(default_factory=dict)
+    implements: Optional[Tuple[str, str]] = None
+
+    @property
+    def file_name(self) -> str:
+        return f"{self.name}.fmu"
+
+    @property
+    def module(self) -> ModuleType:
+        """The model module (``liftfmu.models.<model>``)."""
+        return importlib.import_module(f"{__package__}.models.{self.model}")
+
+    @property
+    def base(self) -> str:
+        """The FMU this one is an implementation of (itself, unless it ``implements`` another)."""
+        return self.implements[0] if self.implements else self.name
+
+
+FMUS: Dict[str, FmuEntry] = {e.name: e for e in (
+    FmuEntry("Plant", model="plant", slave="Plant", component="plant",
+             reference_signals=("x", "v", "a", "theta", "omega", "patient_ax", "patient_az", "F_motor_applied",
+                                "F_friction", "energy"),
+             # 1 ms internal steps within the case's 10 ms communication step, as in the system
+             reference_start_values={"substeps": 10}),
+    FmuEntry("Controller", model="controller", slave="Controller", component="controller",
+             reference_signals=("v_d", "F_motor", "F_user_filtered", "admittance_damping")),
+    FmuEntry("Operator", model="operator", slave="Operator", component="operator",
+             reference_signals=("F_user",)),
+    FmuEntry("ComfortSensor", model="comfort", slave="ComfortSensor", component="sensor",
+             reference_signals=("aw_x", "aw_y", "aw_z", "a_v", "a_v_running", "mtvv", "vdv", "crest_factor",
+                                "aw_x_inst", "aw_z_inst")),
+    FmuEntry("ControllerNative", model="controller", component="controller", builder="native",
+             implements=("Controller", "native")),
+)}
+
+
+def python_fmus() -> Tuple[FmuEntry, ...]:
+    """The FMUs built from a pythonfmu slave, in table order."""
+    return tuple(e for e in FMUS.values() if e.builder == "pythonfmu")
+
+
+def native_fmus() -> Tuple[FmuEntry, ...]:
+    """The FMUs compiled from C, in table order."""
+    return tuple(e for e in FMUS.values() if e.builder == "native")
+
+
+def implementations(fmu_name: str) -> Dict[str, str]:
+    """Implementation name -> FMU name, for the component whose FMU is ``fmu_name``.
+
+    ``{"python": "Controller", "native": "ControllerNative"}`` for either controller FMU;
+    ``{"python": name}`` for an FMU with no alternative; {} for an FMU not in the table.
+    """
+    entry = FMUS.get(fmu_name)
+    if entry is None:
+        return {}
+    base = entry.base
+    out = {PYTHON: base}
+    out.update({e.implements[1]: e.name for e in FMUS.values() if e.implements and e.implements[0] == base})
+    return out

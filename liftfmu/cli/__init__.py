@@ -1,0 +1,70 @@
+"""The ``liftfmu`` command line: one module per group of commands, each a thin wrapper
+over a plain Python call of the application layer.
+
+Exit codes: 0 ok, 1 a failed check or run, 2 a usage or input error (except
+``validate``, whose exit code is the number of problems found, as ``fmpy validate``).
+Every error a user can meet is an :class:`orchestrator.errors.ToolError`; :func:`main`
+maps it to its message and exit code, here and nowhere else.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from typing import List, Optional
+
+from orchestrator.errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ToolError, UsageError  # noqa: F401
+
+from ..slaves.pythonfmu_compat import exit_without_finalization
+from . import build, export, regress, run
+
+#: the command groups, in the order ``liftfmu --help`` lists them
+GROUPS = (build, run, export, regress)
+
+
+def print_problems(header: str, problems) -> None:
+    print(header, file=sys.stderr)
+    for p in problems:
+        print(f"  - {p}", file=sys.stderr)
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="liftfmu",
+        description="FMI co-simulation of a motorized patient floor lift: build the FMUs, run scenarios.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for group in GROUPS:
+        group.register(sub)
+    return parser
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    code = _main(argv)
+    exit_without_finalization(code)
+    return code
+
+
+def _main(argv: Optional[List[str]] = None) -> int:
+    parser = make_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse exits 2 on a usage error, 0 on --help
+        return int(exc.code or 0)
+    try:
+        return args.func(args)
+    except ToolError as exc:
+        print(exc.report(), file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # `liftfmu list | head`: the reader left, nothing to report
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,71 @@
+"""``liftfmu build`` and ``liftfmu validate``: the FMUs of the table, built and checked."""
+
+from __future__ import annotations
+
+import difflib
+from pathlib import Path
+
+from orchestrator.errors import EXIT_FAILED, EXIT_OK, UsageError
+
+from ..build import DEFAULT_FMU_DIR, FMUS, validate
+from ..catalog import native_fmus
+from ..provision import build as build_one
+
+
+def _report(built, what: str = "valid") -> bool:
+    from . import print_problems
+
+    if built.problems:
+        print_problems(f"{built.path}: {len(built.problems)} validation problem(s):", built.problems)
+        return False
+    print(f"built {built.path} ({what})")
+    return True
+
+
+def cmd_build(args) -> int:
+    out = Path(args.out)
+    names = args.names or list(FMUS)
+    for name in names:
+        if name not in FMUS:
+            close = difflib.get_close_matches(name, FMUS, n=1, cutoff=0.5) or \
+                [n for n in FMUS if n.lower() == name.lower()]
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise UsageError([f"liftfmu build: unknown FMU {name!r}{hint}; the FMUs are {', '.join(FMUS)}"])
+    ok = [_report(build_one(name, out)) for name in names]
+    if args.native:
+        ok += [_report(build_one(entry.name, out), "valid, native") for entry in native_fmus()]
+    return EXIT_OK if all(ok) else EXIT_FAILED
+
+
+def cmd_validate(args) -> int:
+    from . import print_problems
+
+    paths = [Path(p) for p in args.fmus] or sorted(Path(args.dir).glob("*.fmu"))
+    if not paths:
+        raise UsageError([f"liftfmu validate: no FMU in {args.dir}; run `liftfmu build` first"])
+    missing = [p for p in paths if not p.is_file()]
+    if missing:  # before validating anything, so that the exit code stays the number of problems
+        raise UsageError([f"liftfmu validate: {p}: {'is a folder' if p.is_dir() else 'no such file'}"
+                          for p in missing])
+    total = 0
+    for path in paths:
+        problems = validate(path)
+        total += len(problems)
+        if problems:
+            print_problems(f"{path}: {len(problems)} problem(s):", problems)
+        else:
+            print(f"{path}: no problems found")
+    return min(total, 255)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("build", help="build the FMUs into fmus/ (validated)")
+    p.add_argument("names", nargs="*", metavar="NAME", help=f"FMUs to build (default: all of {', '.join(FMUS)})")
+    p.add_argument("--out", default=str(DEFAULT_FMU_DIR), help="output folder (default: %(default)s)")
+    p.add_argument("--native", action="store_true", help="also build the native (C) controller FMU with gcc")
+    p.set_defaults(func=cmd_build)
+
+    p = sub.add_parser("validate", help="fmpy validation of every FMU (exit code = number of problems)")
+    p.add_argument("fmus", nargs="*", metavar="FMU", help="FMU files (default: every .fmu in --dir)")
+    p.add_argument("--dir", default=str(DEFAULT_FMU_DIR), help="folder of FMUs (default: %(default)s)")
+    p.set_defaults(func=cmd_validate)

@@ -1,0 +1,57 @@
+"""``liftfmu ssp``, ``ssp-run`` and ``container``: a scenario's system out of this project."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from orchestrator.errors import EXIT_OK, UsageError
+from orchestrator.files import atomic_write
+
+from ..export import ENGINES, export_container, export_ssp, run_ssp, structured_csv
+from ..run import check_output_folder
+
+
+def _export(args, write) -> int:
+    if Path(args.out).is_dir():
+        raise UsageError([f"{args.out}: is a folder; --out must name the file to write"])
+    path, notes = write(Path(args.scenario), Path(args.out))
+    print(f"wrote {path}")
+    for note in notes:
+        print(f"  note: {note}")
+    return EXIT_OK
+
+
+def cmd_ssp(args) -> int:
+    return _export(args, export_ssp)
+
+
+def cmd_container(args) -> int:
+    return _export(args, export_container)
+
+
+def cmd_ssp_run(args) -> int:
+    out = Path(args.out)
+    check_output_folder(out)
+    rows = run_ssp(Path(args.package), engine=args.engine)
+    target = out / "signals.csv"
+    atomic_write(target, structured_csv(rows))
+    print(f"{args.package}: ran in {args.engine}, {len(rows)} rows; wrote {target}")
+    return EXIT_OK
+
+
+def register(sub) -> None:
+    p = sub.add_parser("ssp", help="export a scenario's system as an SSP 1.0 package (FMUs and parameters inside)")
+    p.add_argument("scenario", metavar="SCENARIO")
+    p.add_argument("--out", required=True, metavar="FILE.ssp")
+    p.set_defaults(func=cmd_ssp)
+
+    p = sub.add_parser("ssp-run", help="run an SSP package in another engine (ecos, ecos-cli, fmpy)")
+    p.add_argument("package", metavar="FILE.ssp")
+    p.add_argument("--engine", default=ENGINES[0], choices=ENGINES)
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for signals.csv")
+    p.set_defaults(func=cmd_ssp_run)
+
+    p = sub.add_parser("container", help="export a scenario's system as one FMU (fmpy's container FMU)")
+    p.add_argument("scenario", metavar="SCENARIO")
+    p.add_argument("--out", required=True, metavar="FILE.fmu")
+    p.set_defaults(func=cmd_container)

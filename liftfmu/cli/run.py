@@ -1,0 +1,93 @@
+"""``liftfmu run``, ``plot``, ``list`` and ``bench``: scenarios run, shown and timed."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from orchestrator import RunError
+from orchestrator.errors import EXIT_OK, UsageError
+
+from ..bench import run_bench
+from ..plot import plot_result
+from ..run import SCENARIO_DIR, run_scenario, shipped_scenarios
+
+
+def cmd_run(args) -> int:
+    path = Path(args.scenario)
+    out = Path(args.out) if args.out else Path("results") / path.stem
+    try:
+        outcome = run_scenario(path, out_dir=out, plot=not args.no_plot, overrides=args.set)
+    except RunError as exc:
+        exc.notes.append(f"partial results kept in {out}/ (signals.incomplete.csv, run.json)")
+        raise
+    m = outcome.metrics
+    r = outcome.result
+    print(f"{path}: ok, {r.simulated_time:g} s simulated in {r.wall_time:.2f} s "
+          f"(real-time factor {r.real_time_factor:.1f})")
+    print(f"  starting force {m.starting_force:.1f} N (ISO 10535 <= 160 N: "
+          f"{'pass' if m.iso10535_starting_pass else 'FAIL'})")
+    if m.peak_driving_force is not None:
+        print(f"  peak driving force {m.peak_driving_force:.1f} N, mean {m.mean_driving_force:.1f} N "
+              f"(ISO 10535 <= 65 N: {'pass' if m.iso10535_driving_pass else 'FAIL'})")
+    print(f"  effort int F^2 dt {m.effort_integral:.0f} N^2 s, peak speed {m.peak_speed:.3f} m/s, "
+          f"distance {m.distance:.3f} m")
+    if m.a_v is not None:
+        print(f"  comfort a_v {m.a_v:.3f} m/s^2, MTVV {m.mtvv:.3f} m/s^2, VDV {m.vdv:.3f} m/s^1.75, class "
+              f"{m.comfort_class} (ISO 2631-1 <= 0.315: {'pass' if m.comfort_pass else 'FAIL'})")
+    if m.target_x is not None:
+        reached = f"{m.time_to_target:.2f} s" if m.time_to_target is not None else "not reached"
+        print(f"  target {m.target_x:g} m: {reached}, overshoot {m.overshoot:.3f} m")
+    for name, file in outcome.files.items():
+        print(f"  {name}: {file}")
+    return EXIT_OK
+
+
+def cmd_plot(args) -> int:
+    if args.out and Path(args.out).is_dir():
+        raise UsageError([f"{args.out}: is a folder; --out must name the PNG file to write"])
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    png = plot_result(Path(args.result), Path(args.out) if args.out else None, args.signals)
+    print(f"wrote {png}")
+    return EXIT_OK
+
+
+def cmd_list(args) -> int:
+    folder = Path(args.dir) if args.dir else SCENARIO_DIR
+    scenarios = shipped_scenarios(folder)
+    if not scenarios:
+        raise UsageError([f"no scenario (*.toml with an [experiment] table) in {folder}"])
+    width = max(len(p.stem) for p, _ in scenarios)
+    for path, description in scenarios:
+        print(f"{path.stem:<{width}}  {description}")
+    return EXIT_OK
+
+
+def cmd_bench(args) -> int:
+    run_bench(stop_time=args.stop_time, repeat=args.repeat)
+    return EXIT_OK
+
+
+def register(sub) -> None:
+    p = sub.add_parser("run", help="run a scenario: signals.csv, metrics.json, run.json, plot.png")
+    p.add_argument("scenario", metavar="SCENARIO", help="a scenario file (scenarios/*.toml)")
+    p.add_argument("--out", help="output folder (default: results/<scenario name>)")
+    p.add_argument("--no-plot", action="store_true", help="do not write plot.png")
+    p.add_argument("--set", action="append", default=[], metavar="COMPONENT.PARAMETER=VALUE",
+                   help="run with a parameter changed (repeatable); checked as the scenario file's values are")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("plot", help="plot a result folder (or a signals CSV) to PNG")
+    p.add_argument("result", metavar="RESULT", help="a result folder or a signals CSV")
+    p.add_argument("--signals", nargs="+", metavar="SIGNAL", help="signals to plot (default: the main ones)")
+    p.add_argument("--out", help="PNG file (default: plot.png beside the signals)")
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("list", help="the shipped scenarios, with a one-line description each")
+    p.add_argument("--dir", help="another folder of scenarios")
+    p.set_defaults(func=cmd_list)
+
+    p = sub.add_parser("bench", help="benchmark: the co-simulation against the bare model code")
+    p.add_argument("--stop-time", type=float, default=20.0, help="simulated seconds (default: %(default)s)")
+    p.add_argument("--repeat", type=int, default=3, help="runs of each, best kept (default: %(default)s)")
+    p.set_defaults(func=cmd_bench)

@@ -1,0 +1,88 @@
+"""Typed FMI values: the one checker of a value against a variable, and the one text form.
+
+- :func:`check_value`: does a value fit a variable's type and range? Used for scenario
+  parameters and events, ``--set`` overrides, SSP and container export alike, so that
+  a value one of them accepts is accepted by all.
+- :func:`format_value` / :func:`parse_value`: the literal of a typed value in the XML
+  files (SSV parameter sets, SSD bindings, container configuration): Real as the
+  shortest string that reads back to the same double, Integer in decimal, Boolean
+  ``true``/``false``, String as is.
+- :func:`parse_literal`: a value typed on a command line (``--set plant.m_patient=150``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Optional
+
+from .system import VariableInfo
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def allowed(var: VariableInfo) -> str:
+    """What a variable accepts, in words."""
+    if var.type == "Boolean":
+        return "true or false"
+    if var.type == "String":
+        return "a string"
+    kind = "an integer" if var.type == "Integer" else "a finite number"
+    if var.min is None and var.max is None:
+        return kind
+    lo = "-inf" if var.min is None else f"{var.min:g}"
+    hi = "inf" if var.max is None else f"{var.max:g}"
+    unit = f" {var.unit}" if var.unit else ""
+    return f"{kind} in [{lo}, {hi}]{unit}"
+
+
+def check_value(var: VariableInfo, value: Any) -> Optional[str]:
+    """'<what is wrong>; <what is allowed>' when value does not fit var's type and range, else None."""
+    ok = {
+        "Real": _is_number(value) and math.isfinite(value),
+        "Integer": isinstance(value, int) and not isinstance(value, bool),
+        "Boolean": isinstance(value, bool),
+        "String": isinstance(value, str),
+    }.get(var.type, False)
+    if not ok:
+        return f"{value!r} is not {var.type}; must be {allowed(var)}"
+    if var.type in ("Real", "Integer"):
+        if (var.min is not None and value < var.min) or (var.max is not None and value > var.max):
+            return f"{value!r} is out of range; must be {allowed(var)}"
+    return None
+
+
+def format_value(value: Any, type_: str) -> str:
+    """The XML literal of a value of FMI type ``type_`` (Real, Integer, Boolean, String)."""
+    if type_ == "Real":
+        return repr(float(value))
+    if type_ == "Integer":
+        return str(int(value))
+    if type_ == "Boolean":
+        return "true" if value in (True, 1, "true", "1") else "false"
+    return str(value)
+
+
+def parse_value(text: str, type_: str) -> Any:
+    """A typed value from its XML literal (ValueError when it does not read)."""
+    if type_ == "Real":
+        return float(text)
+    if type_ == "Integer":
+        return int(text)
+    if type_ == "Boolean":
+        return text.strip() in ("true", "1")
+    return text
+
+
+def parse_literal(text: str, type_: str) -> Any:
+    """A command-line literal as a value of an FMI type (ValueError when it does not read)."""
+    if type_ == "Real":
+        return float(text)
+    if type_ == "Integer":
+        return int(text)
+    if type_ == "Boolean":
+        if text.strip().lower() not in ("true", "false", "1", "0"):
+            raise ValueError(text)
+        return text.strip().lower() in ("true", "1")
+    return text
