@@ -11,8 +11,10 @@ index it directly: the FMI calls are on the hot path (1 kHz co-simulation).
 Setting rules follow FMI 2.0 (and the Modelica Reference FMUs' messages): a fixed
 parameter may be set only before exitInitializationMode, a tunable parameter and an
 input at any time, an output never. A parameter set to a value its model refuses
-makes exitInitializationMode (fixed) or the fmi2Set call (tunable) return fmi2Error,
-with a log message naming the variable and what is allowed.
+makes exitInitializationMode (fixed) or the fmi2Set call (tunable) fail, with a log
+message naming the variable and what is allowed. The slave raises; pythonfmu 0.7 turns
+every exception into fmi2Fatal, not the fmi2Error FMI 2.0 would have (see
+``pythonfmu_compat``; the native controller returns fmi2Error).
 """
 
 from __future__ import annotations
@@ -27,36 +29,10 @@ except ImportError:  # in the development tree
     from pythonfmu.variables import Boolean, Integer, Real, String
 
 from ..models.variables import BOOLEAN, INTEGER, REAL, STRING, ParameterError
+from .pythonfmu_compat import fmi_entry as _fmi_entry
 
 _FMI_CLASS = {REAL: Real, INTEGER: Integer, BOOLEAN: Boolean, STRING: String}
 _CAST = {REAL: float, INTEGER: int, BOOLEAN: bool, STRING: str}
-
-# pythonfmu 0.7's export binary, when a slave method raises, releases its references
-# to the slave's class, the slave instance and its log queue (cleanPyObject), and
-# releases them again when the instance is freed; the instance itself was measured
-# to lose one reference more than that. Freed while still referenced, they crash the
-# process later, while garbage-collecting. Every method the binary calls therefore
-# goes through ``_fmi_entry``, which, before an exception leaves, gives this list the
-# references that will be dropped (the class and the log queue once, the instance
-# twice), for good: a failed instance is leaked instead of corrupting the heap.
-# (tests/integration/test_fmus.py runs nine failing instances in one process.)
-_RELEASED_BY_PYTHONFMU = []
-
-
-def _fmi_entry(method):
-    """Wrap a method called by the FMI binary: see _RELEASED_BY_PYTHONFMU."""
-
-    def entry(self, *args):
-        try:
-            return method(self, *args)
-        except BaseException:
-            _RELEASED_BY_PYTHONFMU.extend((type(self), self, self, self.log_queue))
-            raise
-
-    entry.__name__ = method.__name__
-    entry.__doc__ = method.__doc__
-    return entry
-
 
 # life-cycle states, for the setting rules
 _INSTANTIATED, _INITIALIZATION, _STEPPING, _TERMINATED = range(4)
