@@ -16,6 +16,19 @@ DT = 0.01
 K = 2.0
 
 
+def PYTHONFMU_GENERIC_LINE(message: str) -> bool:
+    """pythonfmu 0.7's own line after a slave's exception (the tool's classifier, written again
+    here: these tests use the orchestrator alone)."""
+    return message.startswith("Fatal py exception encountered")
+
+
+def test_without_a_classifier_the_last_log_line_is_reported(project):
+    with pytest.raises(RunError) as info:
+        simulate(failing_scenario(project))
+    assert "Fatal py exception encountered" in str(info.value)
+
+
+
 def scenario(project, body="", algorithm="gauss-seidel", stop=1.0, output_interval=None, **system_kw):
     project.chain_system(**system_kw)
     oi = f"output_interval = {output_interval}" if output_interval else ""
@@ -263,7 +276,8 @@ def test_failing_fmu_stops_the_run_and_keeps_what_was_recorded(project, monkeypa
     monkeypatch.setattr(fmpy.fmi2.FMU2Slave, "freeInstance", counting_free)
     out = project.root / "out"
     with pytest.raises(RunError) as info:
-        simulate(failing_scenario(project), out_dir=out)
+        # the fixtures are pythonfmu FMUs: the classifier tells the master which of their log lines is generic
+        simulate(failing_scenario(project), out_dir=out, generic_log_message=PYTHONFMU_GENERIC_LINE)
     e = info.value
     assert e.component == "failing"
     assert e.time == pytest.approx(0.5)
