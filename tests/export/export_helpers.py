@@ -14,6 +14,8 @@ ROOT = Path(__file__).resolve().parents[2]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from liftfmu.catalog import python_fmus  # noqa: E402 (the source tree first)
+
 # The closed-loop experiment of the export tests: a 30 N step push on a 130 kg
 # patient, controller in "linear" mode, 10 s at 1 ms, Jacobi (the only algorithm
 # fmpy's SSP simulator, Ecos and fmpy's container FMU have).
@@ -36,7 +38,7 @@ CONNECTIONS = [
     ("plant", "patient_ay", "sensor", "ay"),
     ("plant", "patient_az", "sensor", "az"),
 ]
-FMU_OF = {"operator": "Operator", "controller": "Controller", "plant": "Plant", "sensor": "ComfortSensor"}
+FMU_OF = {e.component: e.name for e in python_fmus()}  # component -> FMU, from the one table
 
 ECOS_MISSING = None
 try:  # the engine is a test requirement (ecospy and tbb on PyPI: pyproject.toml's test extra)

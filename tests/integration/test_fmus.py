@@ -12,13 +12,14 @@ import pytest
 
 from fmpy import read_model_description
 
+from liftfmu.catalog import python_fmus
 from tests.integration.fmi_driver import Instance, instance
 
 pytestmark = pytest.mark.fmu
 
 ROOT = Path(__file__).resolve().parents[2]
 BARE_HOST = Path(__file__).with_name("bare_host.py")
-NAMES = ("Plant", "Operator", "Controller", "ComfortSensor")
+NAMES = tuple(e.name for e in python_fmus())  # the pythonfmu FMUs of the one table
 
 # The names external tools connect by (issue 2): they must stay.
 INTERFACE = {

@@ -20,9 +20,11 @@ from xml.etree import ElementTree as ET
 import numpy as np
 import pytest
 
+from liftfmu.catalog import python_fmus
+
 ROOT = Path(__file__).resolve().parents[2]
 REFERENCES = ROOT / "tests" / "references"
-FMU_NAMES = ("Plant", "Controller", "Operator", "ComfortSensor")
+FMU_NAMES = tuple(e.name for e in python_fmus())  # every FMU of the table has its own case
 LS = "extra/org.fmi-standard.fmi-ls-ref"
 LS_NS = "{http://fmi-standard.org/fmi-ls-manifest}"
 
