@@ -40,7 +40,8 @@ _STATE_NAMES = ("instantiated", "initialization mode", "step mode", "terminated"
 
 
 class FmiUsageError(RuntimeError):
-    """A call the FMI standard does not allow in the current state (reported as fmi2Error)."""
+    """A call the FMI standard does not allow in the current state (FMI 2.0 asks fmi2Error; pythonfmu 0.7
+    reports every exception as fmi2Fatal: see pythonfmu_compat)."""
 
 
 class ModelSlave(Fmi2Slave):
