@@ -14,11 +14,11 @@ if str(ROOT) not in sys.path:
 def fmu_dir(tmp_path_factory):
     """A folder holding Plant.fmu, Operator.fmu, Controller.fmu, ComfortSensor.fmu and
     ControllerNative.fmu (the C controller), freshly built."""
-    from liftfmu.build import build_all
-    from liftfmu.native import build_native
+    from liftfmu.catalog import FMUS
+    from liftfmu.provision import build
 
     out = tmp_path_factory.mktemp("fmus")
-    built = build_all(out) + [build_native(out)]
+    built = [build(name, out) for name in FMUS]  # as `liftfmu build --native` does: references inside
     problems = {b.name: b.problems for b in built if b.problems}
     assert not problems, f"fmpy validation problems: {problems}"
     return out

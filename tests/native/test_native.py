@@ -571,14 +571,19 @@ def _ecos_cli():
 
 
 def test_the_ecos_cli_runs_it_without_libpython(native_fmu, tmp_path):
-    """Ecos's command line (a C++ host), with an empty environment: no LD_PRELOAD, no PYTHONHOME."""
+    """Ecos's command line (a C++ host), with no LD_PRELOAD and no PYTHONHOME: nothing of Python.
+
+    Its environment holds only where the tbb wheel put libtbb.so.12, which Ecos itself
+    links (a machine with Debian's libtbb12 needs not even that)."""
     ecos = _ecos_cli()
     if ecos is None:
         pytest.skip("the Ecos CLI (ecospy) is not available")
     fmu = tmp_path / "ControllerNative.fmu"
     shutil.copy(native_fmu, fmu)
+    tbb = [Path(p) / "lib" for p in (sys.prefix, sys.base_prefix) if (Path(p) / "lib" / "libtbb.so.12").is_file()]
+    env = {"LD_LIBRARY_PATH": str(tbb[0])} if tbb else {}
     run = subprocess.run([str(ecos), "simulate", "--path", str(fmu), "--stepSize", "0.01", "--stopTime", "1.005",
-                          "-l", "warn"], cwd=tmp_path, capture_output=True, text=True, env={}, timeout=120)
+                          "-l", "warn"], cwd=tmp_path, capture_output=True, text=True, env=env, timeout=120)
     assert run.returncode == 0, run.stdout + run.stderr
     csv = (tmp_path / "ControllerNative.csv").read_text().splitlines()
     header = [h.strip() for h in csv[0].split(",")]
