@@ -30,8 +30,13 @@ pytestmark = pytest.mark.fmu
 B0 = 37.5  # N.s/m: 0.8 m/s at F0 = 30 N
 F0 = 30.0  # N
 MOTORIZED_STARTING_FORCE = 20.0  # N, "less than 20 N is required with motorized assistance"
-MEASURED_STARTING_FORCE = {80.0: 80.0, 130.0: 130.0, 180.0: 190.0}  # N, "80 N to 190 N" (plant.py calibration)
-STARTING_FORCE_TOLERANCE = 0.15
+# The paper's claim (Discussion): without assistance, starting the lift takes "80 N to 190 N" for
+# patients of 80 to 180 kg. That range is the only claim checked against the paper.
+PAPER_STARTING_FORCE_RANGE = (80.0, 190.0)  # N
+# The plant's breakaway law was fitted to its end points (liftfmu/models/plant.py: 80 N at 80 kg,
+# 190 N at 180 kg); these are the values of that fit, checked as a calibration, not as validation.
+CALIBRATED_STARTING_FORCE = {80.0: 80.2, 130.0: 129.2, 180.0: 189.4}  # N
+CALIBRATION_TOLERANCE = 0.5  # N: the ramp of start_off_* (20 N/s) resolves the breakaway to 0.2 N per 10 ms row
 SPEED_TOLERANCE = 0.01  # relative
 COMFORT_LIMIT = 0.315  # m/s^2
 TARGET_X = 3.0  # m
@@ -139,13 +144,19 @@ def test_with_the_motor_on_the_lift_passes_iso_10535(shipped_runs, stem):
 
 
 @pytest.mark.parametrize("stem", START_OFF)
-def test_motor_off_starting_force_is_the_measured_80_to_190_N(shipped_runs, stem):
-    mass = SETTINGS[stem]["plant.m_patient"]
-    expected = MEASURED_STARTING_FORCE[mass]
+def test_motor_off_starting_force_is_within_the_papers_80_to_190_N(shipped_runs, stem):
     m = shipped_runs[stem].metrics
     assert m.started, f"{stem}: the ramp never started the lift"
-    assert m.starting_force == pytest.approx(expected, rel=STARTING_FORCE_TOLERANCE), (
-        f"{stem}: {m.starting_force:.1f} N, the paper measured about {expected:g} N")
+    low, high = PAPER_STARTING_FORCE_RANGE
+    assert low <= m.starting_force <= high, f"{stem}: {m.starting_force:.1f} N, the paper measured {low:g} to {high:g} N"
+
+
+@pytest.mark.parametrize("stem", START_OFF)
+def test_calibration_motor_off_starting_force_is_the_fitted_value(shipped_runs, stem):
+    mass = SETTINGS[stem]["plant.m_patient"]
+    m = shipped_runs[stem].metrics
+    assert m.starting_force == pytest.approx(CALIBRATED_STARTING_FORCE[mass], abs=CALIBRATION_TOLERANCE), (
+        f"{stem}: {m.starting_force:.2f} N; the calibration of plant.py gives {CALIBRATED_STARTING_FORCE[mass]} N")
 
 
 def test_motor_off_starting_force_grows_with_the_patient_mass(shipped_runs):
