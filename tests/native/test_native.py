@@ -29,8 +29,15 @@ TOLERANCE = 1e-9  # absolute, every output, every step
 NAN = float("nan")
 GCC = shutil.which("gcc")
 
-# the largest |Python - native| seen by any equivalence test (printed at the end, with -s)
+# the largest |Python - native| seen by any equivalence test (printed at the end, with -s;
+# each comparison asserts its own bound)
 MAX_DEVIATION = {"value": 0.0, "steps": 0}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def report_the_largest_deviation():
+    yield
+    print(f"\nmax |Python - native| = {MAX_DEVIATION['value']!r} over {MAX_DEVIATION['steps']} compared steps")
 
 
 # -- building and describing -----------------------------------------------------------------
@@ -338,12 +345,6 @@ def test_same_outputs_with_random_parameters_and_inputs(fmu_dir, native_fmu, see
         pair.assert_same_log()
     finally:
         pair.free()
-
-
-def test_report_the_largest_deviation():
-    """Printed with -s: the largest |Python - native| over every equivalence test run before it."""
-    print(f"\nmax |Python - native| = {MAX_DEVIATION['value']!r} over {MAX_DEVIATION['steps']} compared steps")
-    assert MAX_DEVIATION["value"] <= TOLERANCE
 
 
 # -- faults, bad parameters, the state machine ----------------------------------------------
