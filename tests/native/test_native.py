@@ -117,6 +117,31 @@ def test_a_compilation_failure_is_a_build_error_showing_gcc_output(tmp_path):
     assert "compilation failed" in str(failure.value) and "controller.c:1" in str(failure.value)
 
 
+def test_a_failed_native_build_leaves_no_library_nor_fmu_behind(tmp_path, monkeypatch):
+    import tempfile
+
+    from liftfmu import native
+    from liftfmu.build import BuildError
+
+    if GCC is None:
+        pytest.skip("no gcc")
+    sources = native._sources
+
+    def broken(guid, interface):
+        files = sources(guid, interface)
+        files["controller.c"] = files["controller.c"] + b"\nint broken( {\n"
+        return files
+
+    monkeypatch.setattr(native, "_sources", broken)
+    scratch = Path(tempfile.gettempdir())
+    before = {p.name for p in scratch.glob("liftfmu-native-*")}
+    out = tmp_path / "out"
+    with pytest.raises(BuildError, match="compilation failed"):
+        native.build_native(out)
+    assert not out.exists() or not (list(out.glob("*.fmu")) + list(out.glob("*.so")))
+    assert {p.name for p in scratch.glob("liftfmu-native-*")} == before, "the build's scratch folder was left"
+
+
 def test_a_missing_gcc_is_a_clear_build_error(tmp_path, monkeypatch):
     from liftfmu import native
     from liftfmu.build import BuildError
