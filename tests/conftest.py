@@ -32,6 +32,9 @@ def pytest_sessionfinish(session, exitstatus):
 def pytest_unconfigure(config):
     """Leave without the interpreter's finalization once FMUs were loaded (see
     liftfmu.cli.exit_without_finalization): the report is printed, the status is pytest's."""
+    driver = sys.modules.get("tests.integration.fmi_driver")
+    if driver is not None:  # the FMUs the integration tests extracted and could not free
+        driver.remove_extracted()
     status = getattr(config, "_liftfmu_exit_status", None)
     if status is not None:
         from liftfmu.slaves.pythonfmu_compat import exit_without_finalization

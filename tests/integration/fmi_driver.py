@@ -1,7 +1,13 @@
-"""A small fmpy-based driver for the integration tests: one FMU, its log captured."""
+"""A small fmpy-based driver for the integration tests: one FMU, its log captured.
+
+Each instance extracts its FMU into a folder of its own and removes it when freed; the
+folders of instances a test could not free (an FMU that returned fmi2Fatal must not be
+called again) are removed at the end of the session (tests/conftest.py).
+"""
 
 from __future__ import annotations
 
+import shutil
 from contextlib import contextmanager
 from typing import List, Tuple
 
@@ -11,12 +17,24 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.fmi1 import calloc, free
 
 
+EXTRACTED: List[str] = []  # the folders extracted by instances not freed yet
+
+
+def remove_extracted() -> None:
+    """Remove every folder an instance extracted and did not remove (end of the session)."""
+    while EXTRACTED:
+        shutil.rmtree(EXTRACTED.pop(), ignore_errors=True)
+
+
 class Instance:
     """An instantiated FMU; ``log`` gathers (status, message) of every logged message."""
 
     def __init__(self, path, name="instance", unzipdir=None):
         self.md = read_model_description(str(path))
+        self.owned = unzipdir is None  # this instance extracted the FMU: it removes the folder when freed
         self.unzipdir = unzipdir or extract(str(path))
+        if self.owned:
+            EXTRACTED.append(self.unzipdir)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.types = {v.name: v.type for v in self.md.modelVariables}
         self.log: List[Tuple[int, str]] = []
@@ -71,6 +89,13 @@ class Instance:
         except Exception:
             pass
         self.slave.freeInstance()
+        self.remove_folder()
+
+    def remove_folder(self):
+        """Remove the extracted FMU (after freeInstance: the library is unloaded)."""
+        if self.owned and self.unzipdir in EXTRACTED:
+            EXTRACTED.remove(self.unzipdir)
+            shutil.rmtree(self.unzipdir, ignore_errors=True)
 
 
 @contextmanager
@@ -80,3 +105,4 @@ def instance(path, name="instance"):
         yield inst
     finally:
         inst.slave.freeInstance()
+        inst.remove_folder()

@@ -70,9 +70,9 @@ def test_interface_names_units_and_ranges(fmu_dir, name):
 
 
 def test_builds_are_reproducible(tmp_path, fmu_dir):
-    from liftfmu.build import build_fmu
+    from liftfmu.provision import build
 
-    again = build_fmu("Controller", tmp_path)
+    again = build("Controller", tmp_path)  # as the session's FMUs were built: references inside
     assert again.path.read_bytes() == (fmu_dir / "Controller.fmu").read_bytes()
 
 
