@@ -23,8 +23,7 @@ from .run import DEFAULT_SCENARIO, MODELS, ensure_fmus, load
 
 
 def _with_stop_time(scenario, stop_time):
-    exp = dataclasses.replace(scenario.experiment, stop_time=stop_time)
-    return dataclasses.replace(scenario, experiment=exp)
+    return scenario.with_experiment(stop_time=stop_time, source=f"liftfmu bench --stop-time {stop_time:g}")
 
 
 def in_process(scenario) -> float:
@@ -102,12 +101,7 @@ def controller_do_step_times(fmu_dir: Path, steps: int = 20000) -> Dict[str, flo
 
 
 def _with_native_controller(scenario):
-    from .run import implementation_fmu
-
-    components = tuple(
-        dataclasses.replace(c, fmu=implementation_fmu(c.name, c.fmu, "native")) if c.name == "controller" else c
-        for c in scenario.system.components)
-    return dataclasses.replace(scenario, system=dataclasses.replace(scenario.system, components=components))
+    return scenario.with_implementation("controller", "native", source="liftfmu bench (the native controller)")
 
 
 def run_bench(stop_time: float = 20.0, repeat: int = 3, scenario_path=DEFAULT_SCENARIO) -> Dict[str, float]:

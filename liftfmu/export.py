@@ -49,9 +49,8 @@ def _parts(scenario: Scenario):
 
 def comparable_scenario(scenario: Scenario) -> Scenario:
     """The scenario run as the SSP engines run it: Jacobi, every component at the base step."""
-    experiment = dataclasses.replace(scenario.experiment, algorithm="jacobi")
-    rates = {name: 1 for name in scenario.rates}
-    return dataclasses.replace(scenario, experiment=experiment, rates=rates)
+    return scenario.changed([("experiment.algorithm", "jacobi")] + [(f"rates.{name}", 1) for name in scenario.rates],
+                            source="as the SSP engines run it")
 
 
 def notes(scenario: Scenario, target: str = "SSP 1.0") -> List[str]:

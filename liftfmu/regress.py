@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 from orchestrator import regress as rg
-from orchestrator.errors import listing
+from orchestrator.errors import ConfigError, listing
 
 from .build import DEFAULT_FMU_DIR
 from .catalog import python_fmus
@@ -104,6 +104,15 @@ def run(pattern=None, update: bool = False, overrides: Optional[List[str]] = Non
         values = rg.parse_overrides(overrides or [], components, checks=model_check)
     except rg.OverrideError as exc:
         problems.extend(exc.problems)
+    if overrides and not problems:  # every check a scenario file gets, on each chosen scenario
+        found: List[str] = []
+        for case in chosen:
+            if isinstance(case, rg.ScenarioCase):
+                try:
+                    case.loader(case.path).with_set(list(overrides))
+                except ConfigError as exc:
+                    found.extend(exc.problems)
+        problems.extend(dict.fromkeys(found))  # the same problem in many scenarios: once
     if problems:
         for p in problems:
             print(f"error: {p}", file=err)

@@ -19,7 +19,7 @@ import json
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, Optional, Sequence
+from typing import Any, Dict, Mapping, Optional, Sequence
 
 from orchestrator import RunError, Scenario, load_scenario, simulate
 from orchestrator.errors import ConfigError, ScenarioError
@@ -49,7 +49,7 @@ def model_check(component: str, model_name: str, variable: str, value: Any) -> O
     iface = model.INTERFACE if model is not None else None
     if iface is None or variable not in iface:
         return None
-    problem = iface[variable].check(value)
+    problem = iface[variable].check_in_model(value)
     return f"{component}.{problem}" if problem else None
 
 
@@ -71,27 +71,29 @@ def implementation_fmu(component: str, fmu: Path, name: str) -> Path:
     return target
 
 
-def _cross_checks(scenario: Scenario) -> Sequence[str]:
-    """Checks between parameters of one component (e.g. b_min <= b_max), as the FMU will make them."""
-    problems = []
-    for comp in scenario.system.components:
-        model_name = _model_name(comp.fmu)
-        model = MODELS.get(model_name)
-        if model is None:
-            continue
-        params = model.Params
-        values = dict(scenario.parameters.get(comp.name, {}))
-        if model_name == "Operator" and values.get("profile") != "table":
-            values.pop("table_file", None)
-        try:
-            checked = params.from_values(values)
-            if model_name == "Operator" and checked.profile == "table":
-                operator.read_table(checked.table_file)  # the file the FMU will read, read now
-        except ParameterError as exc:
-            problems.extend(f"{scenario.path}: parameters.{comp.name}.{p}" for p in exc.problems)
-        except (OSError, ValueError) as exc:  # e.g. an unreadable table file
-            problems.append(f"{scenario.path}: parameters.{comp.name}: {exc}")
-    return problems
+def component_check(component: str, model_name: str, values: Mapping[str, Any], folder: Path):
+    """The orchestrator's hook for one component's parameters together, as its FMU will check them.
+
+    Every parameter the model declares a file (``param(..., file=True)``) names a file
+    relative to the scenario's folder: made absolute here. Then the model's own
+    ``Params.from_values`` makes its cross-parameter checks (e.g. b_min <= b_max; a table
+    file, read now, when the profile is "table"). Returns (the values to use, problems).
+    """
+    model = MODELS.get(model_name)
+    if model is None:
+        return values, []
+    used = dict(values)
+    for var in model.INTERFACE.parameters:
+        name = used.get(var.name)
+        if var.file and isinstance(name, str) and name.strip() and not Path(name).is_absolute():
+            used[var.name] = str((Path(folder) / name).resolve())
+    try:
+        model.Params.from_values(used)
+    except ParameterError as exc:
+        return used, exc.problems
+    except (OSError, ValueError) as exc:  # e.g. an unreadable file
+        return used, [f": {exc}"]
+    return used, []
 
 
 def _model_name(fmu_path: Path) -> str:
@@ -135,20 +137,15 @@ def load(path, build: bool = True) -> Scenario:
     """Parse and validate a scenario against the floor-lift FMUs (built first when missing or stale)."""
     try:
         scenario = load_scenario(path, default_system=default_system(path), checks=model_check,
-                                 implementations=implementation_fmu, provide=provide if build else None)
+                                 implementations=implementation_fmu, provide=provide if build else None,
+                                 component_check=component_check)
     except ConfigError as exc:
         raise ScenarioCheckError(exc.problems) from None
-    scenario = _resolve_files(scenario)
-    problems = _cross_checks(scenario)
-    if problems:
-        raise ScenarioCheckError(problems)
     return _with_metric_signals(scenario)
 
 
 def _with_metric_signals(scenario: Scenario) -> Scenario:
     """Record, besides what the scenario asks, the signals the paper's metrics are computed from."""
-    import dataclasses
-
     wanted = list(scenario.signals)
     for name in _metrics.DEFAULT_SIGNALS.values():
         comp, var = name.split(".", 1)
@@ -158,22 +155,9 @@ def _with_metric_signals(scenario: Scenario) -> Scenario:
             continue
         if var in info.variables and info.variables[var].type != "String" and name not in wanted:
             wanted.append(name)
-    return dataclasses.replace(scenario, signals=tuple(wanted)) if len(wanted) != len(scenario.signals) else scenario
-
-
-def _resolve_files(scenario: Scenario) -> Scenario:
-    """A relative operator.table_file names a file beside the scenario, not in the working directory."""
-    import dataclasses
-
-    parameters = {c: dict(v) for c, v in scenario.parameters.items()}
-    changed = False
-    for comp in scenario.system.components:
-        values = parameters.get(comp.name, {})
-        table = values.get("table_file")
-        if _model_name(comp.fmu) == "Operator" and table and not Path(table).is_absolute():
-            values["table_file"] = str((Path(scenario.path).parent / table).resolve())
-            changed = True
-    return dataclasses.replace(scenario, parameters=parameters) if changed else scenario
+    if len(wanted) == len(scenario.signals):
+        return scenario
+    return scenario.with_signals(wanted, source="the signals of the metrics")
 
 
 class OutputFolderError(ConfigError):
@@ -207,14 +191,17 @@ def run_scenario(path, out_dir=None, plot: bool = True, build: bool = True,
                  overrides: Sequence[str] = ()) -> Outcome:
     """Validate and run one scenario; write signals.csv, metrics.json, run.json and plot.png to out_dir.
 
+    path: a scenario file, or a Scenario already loaded (e.g. changed by its ``with_*`` methods).
     overrides: ``"component.parameter=value"`` items (``liftfmu run --set``).
     Raises ScenarioCheckError (bad scenario) or orchestrator.RunError (a failed run;
     its incomplete results are written to out_dir first).
     """
-    if overrides:  # TODO(issue 9, scenarios as values): in progress in this session
-        from orchestrator.errors import UsageError
-        raise UsageError(["--set on run is not available yet"])
-    scenario = load(path, build=build)
+    scenario = path if isinstance(path, Scenario) else load(path, build=build)
+    if overrides:
+        try:
+            scenario = scenario.with_set(list(overrides))
+        except ConfigError as exc:
+            raise ScenarioCheckError(exc.problems) from None
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         check_output_folder(out)

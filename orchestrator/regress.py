@@ -453,13 +453,15 @@ class ScenarioCase:
     has_inputs = False
 
     def scenario(self, overrides: Mapping[str, Mapping[str, Any]] = None):
+        """The case's scenario, with the overrides of its components set (validated again in full:
+        ConfigError naming the ``--set`` when a value does not fit this scenario)."""
         scenario = self.loader(self.path)
-        if overrides:
-            parameters = {c: dict(v) for c, v in scenario.parameters.items()}
-            for comp, values in overrides.items():
-                if comp in {c.name for c in scenario.system.components}:
-                    parameters.setdefault(comp, {}).update(values)
-            scenario = dataclasses.replace(scenario, parameters=parameters)
+        names = set(scenario.system.component_names())
+        values = {f"{comp}.{var}": value for comp, vs in (overrides or {}).items() if comp in names
+                  for var, value in vs.items()}
+        if values:
+            scenario = scenario.with_parameters(values, source="--set " + " --set ".join(
+                f"{name}={value}" for name, value in values.items()))
         return scenario
 
     def components(self) -> Dict[str, Any]:

@@ -25,19 +25,26 @@
 ``load_scenario`` validates everything before anything runs and raises
 :class:`ScenarioError` with every problem, each as
 ``"<scenario file>: <key>: <what is wrong>; <what is allowed>"``.
+
+A scenario is a value: it keeps the TOML as parsed (``data``), where it came from and
+the :class:`Hooks` it was loaded with, and its ``with_*`` methods return a changed
+scenario validated again, with every check the file got, exactly as a file with those
+values would be. A problem of a changed key is prefixed by where the change came from
+(``"--set plant.m_patient=-1: parameters.plant.m_patient: ..."``).
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple
+from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 from .errors import ScenarioError, SystemFileError, listing, suggest
-from .values import check_value
-from .system import Provide, System, VariableInfo, load_system, resolve_variable, unknown_keys
+from .values import allowed as _allowed, check_value, parse_literal
+from .system import FmuInfo, Provide, System, load_system, resolve_variable, split_reference, unknown_keys
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 ACTIONS = ("set", "bias", "ramp")
@@ -51,7 +58,33 @@ _GRID_TOLERANCE = 1e-9
 Check = Callable[[str, str, str, Any], Optional[str]]
 #: (component name, its FMU path in the system, implementation name) -> the FMU path to use.
 Implementations = Callable[[str, Path, str], Path]
+#: The check of one component's parameters together, as its FMU will make them:
+#: (component name, FMU model name, the parameters the scenario sets, the scenario's folder)
+#: -> (the parameters to use, e.g. file names made absolute; problems, each starting with
+#: the variable's name, e.g. "table_file = '' is not allowed with profile 'table': ...").
+ComponentCheck = Callable[[str, str, Mapping[str, Any], Path], Tuple[Mapping[str, Any], Sequence[str]]]
 IMPLEMENTATION_KEY = "implementation"
+
+
+@dataclass(frozen=True)
+class Hooks:
+    """What the tool that loads a scenario adds to its validation (kept, and run again on a change).
+
+    default_system: the system file of a scenario with no ``system`` key.
+    checks: a domain check called for every parameter and every set/ramp value.
+    implementations: resolves ``<component>.implementation = "<name>"`` in [parameters]
+        (a reserved name, not an FMU variable: which FMU implements the component):
+        called as implementations(component, current FMU path, name), it returns the FMU
+        path to use or raises ValueError with what is allowed. Without it, such a key is refused.
+    provide: called with each FMU path the system names before it is read (:data:`Provide`).
+    component_check: checks each component's parameters together (:data:`ComponentCheck`).
+    """
+
+    default_system: Optional[Path] = None
+    checks: Optional[Check] = None
+    implementations: Optional[Implementations] = None
+    provide: Optional[Provide] = None
+    component_check: Optional[ComponentCheck] = None
 
 
 @dataclass(frozen=True)
@@ -101,6 +134,88 @@ class Scenario:
     signals: Tuple[str, ...]  # recorded "component.variable", in order
     events: Tuple[Event, ...]  # sorted by time (stable)
     data: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)  # the TOML as parsed
+    hooks: Hooks = field(default_factory=Hooks, compare=False, repr=False)
+    origins: Mapping[str, str] = field(default_factory=dict, compare=False, repr=False)  # changed key -> by what
+    fmus: Mapping[str, Path] = field(default_factory=dict, compare=False, repr=False)  # component -> FMU given
+
+    # --- changed scenarios, validated again ---------------------------------------------
+
+    def changed(self, changes: Iterable[Tuple[str, Any]], source: str, fmus: Mapping[str, Path] = None) -> "Scenario":
+        """This scenario with the dotted keys of its TOML set to new values (a value None removes
+        the key), validated again as a file with those values would be: ScenarioError otherwise,
+        the problems of the changed keys prefixed by ``source``."""
+        data = copy.deepcopy(dict(self.data))
+        origins = dict(self.origins)
+        for key, value in changes:
+            _set_key(data, key, value)
+            origins[key] = source
+        merged = dict(self.fmus)
+        for comp, path in (fmus or {}).items():
+            merged[comp] = Path(path).resolve()
+            origins[f"fmus.{comp}"] = source
+        return validate(data, self.path, self.hooks, origins, merged)
+
+    def with_parameters(self, values: Mapping[str, Any], source: str = "changed parameters") -> "Scenario":
+        """Parameters set by dotted name, ``{"plant.m_patient": 150}``."""
+        return self.changed(((f"parameters.{name}", value) for name, value in values.items()), source)
+
+    def with_experiment(self, source: str = "changed experiment", **values) -> "Scenario":
+        """Keys of [experiment] changed: stop_time, step, algorithm, output_interval."""
+        return self.changed(((f"experiment.{k}", v) for k, v in values.items()), source)
+
+    def with_rates(self, rates: Mapping[str, int], source: str = "changed rates") -> "Scenario":
+        """Step multiples of components (the [rates] table)."""
+        return self.changed(((f"rates.{k}", v) for k, v in rates.items()), source)
+
+    def with_signals(self, signals: Sequence[str], source: str = "changed signals") -> "Scenario":
+        """The recorded signals, in order (record.signals)."""
+        return self.changed([("record.signals", list(signals))], source)
+
+    def with_implementation(self, component: str, name: str, source: str = "changed implementation") -> "Scenario":
+        """``<component>.implementation = name``: another FMU of the component, from the hooks."""
+        return self.with_parameters({f"{component}.{IMPLEMENTATION_KEY}": name}, source)
+
+    def with_fmu(self, component: str, fmu, source: str = "changed FMU") -> "Scenario":
+        """The component implemented by another FMU file (its variables and connections checked again)."""
+        return self.changed((), source, fmus={component: Path(fmu)})
+
+    def with_set(self, items: Sequence[str], prefix: str = "--set") -> "Scenario":
+        """``["component.parameter=value", ...]`` from a command line, all applied at once; each
+        value is read as the variable's type (a number, true/false, text); the problems of one
+        are prefixed by ``"--set <item>"``."""
+        infos = _infos(self.system)
+        problems: List[str] = []
+        changes = []
+        sources = {}
+        for item in items:
+            where = f"{prefix} {item}"
+            name, sep, text = item.partition("=")
+            name, text = name.strip(), text.strip()
+            if not sep or split_reference(name) is None:
+                problems.append(f"{where}: must be COMPONENT.PARAMETER=VALUE")
+                continue
+            comp, var = split_reference(name)
+            info = infos.get(comp)
+            variable = info.variables.get(var) if info is not None else None
+            if variable is not None:
+                try:
+                    value = parse_literal(text, variable.type)
+                except ValueError:
+                    problems.append(f"{where}: parameters.{name}: {text!r} is not {variable.type}; "
+                                    f"must be {_allowed(variable)}")
+                    continue
+            else:  # not a variable (or no such component): reported by the validation, by key
+                value = _untyped_literal(text)
+            changes.append((f"parameters.{name}", value))
+            sources[f"parameters.{name}"] = where
+        if problems:
+            raise ScenarioError(problems)
+        data = copy.deepcopy(dict(self.data))
+        origins = dict(self.origins)
+        for key, value in changes:
+            _set_key(data, key, value)
+            origins[key] = sources[key]
+        return validate(data, self.path, self.hooks, origins, self.fmus)
 
     def as_dict(self) -> Dict[str, Any]:
         """The scenario as plain data (for run.json)."""
@@ -153,23 +268,69 @@ def _number(table, key, where, problems, required=True, positive=True) -> Option
     return float(v)
 
 
+def _set_key(data: Dict[str, Any], key: str, value: Any) -> None:
+    """Set a dotted key of parsed TOML (``parameters.plant.m_patient``), making tables on the way."""
+    *tables, last = key.split(".")
+    table = data
+    for name in tables:
+        inner = table.get(name)
+        if not isinstance(inner, dict):
+            inner = table[name] = {}
+        table = inner
+    if value is None:
+        table.pop(last, None)
+    else:
+        table[last] = value
+
+
+def _untyped_literal(text: str) -> Any:
+    """A command-line literal with no variable to type it: a number, true/false, else the text."""
+    for read in (int, float):
+        try:
+            return read(text)
+        except ValueError:
+            pass
+    return {"true": True, "false": False}.get(text.lower(), text)
+
+
+def _infos(system: Optional[System]) -> Dict[str, FmuInfo]:
+    return {c.name: system.info(c.name) for c in system.components} if system is not None else {}
+
+
+class _Where:
+    """Where a problem is: the file, or the change that made the key (``--set ...``)."""
+
+    def __init__(self, path: Path, origins: Mapping[str, str]):
+        self.file = str(path)
+        self.origins = origins
+
+    def prefix(self, key: str) -> str:
+        if not self.origins:
+            return f"{self.file}: "
+        hits = [src for k, src in self.origins.items()
+                if key == k or key.startswith(k + ".") or key.startswith(k + "[") or k.startswith(key + ".")]
+        if not hits:  # the same table and component: a check of parameters together
+            head = ".".join(key.split(".")[:2])
+            hits = [src for k, src in self.origins.items() if k.startswith(head + ".")]
+        if hits:
+            return ", ".join(dict.fromkeys(hits)) + ": "
+        return f"{self.file} with {', '.join(dict.fromkeys(self.origins.values()))}: "
+
+    def __call__(self, key: str) -> str:
+        """'<where>: <key>' (then ': <what is wrong>' is added by the caller)."""
+        return f"{self.prefix(key)}{key}"
+
+
 def load_scenario(path, default_system=None, checks: Optional[Check] = None,
-                  implementations: Optional[Implementations] = None, provide: Optional[Provide] = None) -> Scenario:
+                  implementations: Optional[Implementations] = None, provide: Optional[Provide] = None,
+                  component_check: Optional[ComponentCheck] = None) -> Scenario:
     """Read and validate a scenario (and its system); raise ScenarioError listing every problem.
 
-    default_system: the system file to use when the scenario has no ``system`` key.
-    checks: an optional domain check called for every parameter and every set/ramp value.
-    implementations: resolves ``<component>.implementation = "<name>"`` in [parameters]
-        (a reserved name, not an FMU variable: which FMU implements the component):
-        called as implementations(component, current FMU path, name) and returns the
-        FMU path to use, or raises ValueError with what is allowed. Without it, such a
-        key is refused.
-    provide: called with each FMU path the system names before it is read
-        (:data:`orchestrator.system.Provide`).
+    The keyword arguments are those of :class:`Hooks`; the scenario keeps them, so that
+    a changed scenario (``with_*``) is checked again by the same hooks.
     """
     path = Path(path).resolve()
     f = str(path)
-    problems: List[str] = []
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
@@ -179,230 +340,316 @@ def load_scenario(path, default_system=None, checks: Optional[Check] = None,
         raise ScenarioError([f"{f}: not valid TOML: {e}"]) from None
     except OSError as e:  # a folder, no permission
         raise ScenarioError([f"{f}: cannot be read as a scenario file ({e.strerror or e})"]) from None
-    w = f"{f}: "
-    unknown_keys(data, _TOP_KEYS, w, problems)
+    hooks = Hooks(default_system=Path(default_system).resolve() if default_system is not None else None,
+                  checks=checks, implementations=implementations, provide=provide, component_check=component_check)
+    return validate(data, path, hooks)
 
+
+def validate(data: Mapping[str, Any], path: Path, hooks: Hooks = Hooks(), origins: Mapping[str, str] = None,
+             fmus: Mapping[str, Path] = None) -> Scenario:
+    """A Scenario from parsed TOML ``data`` read from ``path`` (relative names are relative to its
+    folder), checked in full; ScenarioError lists every problem.
+
+    origins: changed dotted key -> where the change came from (the prefix of its problems).
+    fmus: component -> the FMU file that implements it instead of the system's.
+    """
+    path = Path(path)
+    origins = dict(origins or {})
+    fmus = dict(fmus or {})
+    at = _Where(path, origins)
+    problems: List[str] = []
+    unknown_keys(data, _TOP_KEYS, at.prefix(""), problems)
     description = data.get("description", "")
     if not isinstance(description, str):
-        problems.append(f"{w}description: {description!r} is not a string; must be a string")
+        problems.append(f"{at('description')}: {description!r} is not a string; must be a string")
         description = ""
+    experiment, step, stop = _experiment(data, at, problems)
+    system = _system(data, path, hooks, fmus, at, problems)
+    infos = _infos(system)
+    rates = _rates(data, system, infos, at, problems)
+    domain = _Domain(hooks.checks, infos, at, problems)
+    parameters = _parameters(data, system, infos, domain, at, problems)
+    parameters = _components_together(parameters, system, infos, hooks, path, at, problems)
+    signals = _record(data, system, infos, at, problems)
+    events = _events(data, system, infos, domain, step, stop, at, problems)
+    if problems:
+        raise ScenarioError(problems)
+    events.sort(key=lambda e: e.step_index)
+    return Scenario(path=path, description=description, system=system, experiment=experiment,
+                    rates=rates, parameters=parameters, signals=tuple(signals), events=tuple(events),
+                    data=data, hooks=hooks, origins=origins, fmus=fmus)
 
-    # --- the experiment ---------------------------------------------------------------
+
+def _experiment(data, at: _Where, problems: List[str]) -> Tuple[Experiment, Optional[float], Optional[float]]:
+    """The [experiment] table; also its step and stop_time as given (None when not valid)."""
     exp = data.get("experiment")
     if not isinstance(exp, dict):
-        problems.append(f"{w}experiment: missing or not a table; must be an [experiment] table "
+        problems.append(f"{at('experiment')}: missing or not a table; must be an [experiment] table "
                         "with stop_time and step")
         exp = {}
-    unknown_keys(exp, _EXPERIMENT_KEYS, f"{w}experiment.", problems)
-    step = _number(exp, "step", f"{w}experiment.", problems)
-    stop = _number(exp, "stop_time", f"{w}experiment.", problems)
-    interval = _number(exp, "output_interval", f"{w}experiment.", problems, required=False)
+    w = at.prefix("experiment") + "experiment."
+    unknown_keys(exp, _EXPERIMENT_KEYS, w, problems)
+    step = _number(exp, "step", at.prefix("experiment.step") + "experiment.", problems)
+    stop = _number(exp, "stop_time", at.prefix("experiment.stop_time") + "experiment.", problems)
+    interval = _number(exp, "output_interval", at.prefix("experiment.output_interval") + "experiment.", problems,
+                       required=False)
     algorithm = exp.get("algorithm", "gauss-seidel")
     if algorithm not in ALGORITHMS:
-        problems.append(f"{w}experiment.algorithm: {algorithm!r} is not allowed{suggest(str(algorithm), ALGORITHMS)}; "
-                        f"must be one of {listing(ALGORITHMS)}")
+        problems.append(f"{at('experiment.algorithm')}: {algorithm!r} is not allowed"
+                        f"{suggest(str(algorithm), ALGORITHMS)}; must be one of {listing(ALGORITHMS)}")
         algorithm = "gauss-seidel"
     if step is not None:
         for key, value in (("stop_time", stop), ("output_interval", interval)):
             if value is not None and not _on_grid(value, step):
-                problems.append(f"{w}experiment.{key}: {value!r} is not on the step grid; "
+                problems.append(f"{at('experiment.' + key)}: {value!r} is not on the step grid; "
                                 f"must be a multiple of step = {step!r}")
     if interval is not None and stop is not None and interval > stop * (1 + _GRID_TOLERANCE):
-        problems.append(f"{w}experiment.output_interval: {interval!r} is longer than the run; "
+        problems.append(f"{at('experiment.output_interval')}: {interval!r} is longer than the run; "
                         f"must be at most stop_time = {stop!r}")
     experiment = Experiment(stop_time=stop or 0.0, step=step or 1.0, algorithm=algorithm,
                             output_interval=interval or 0.0)
+    return experiment, step, stop
 
-    # --- the system ---------------------------------------------------------------------
-    system = None
+
+def _system(data, path: Path, hooks: Hooks, fmus: Dict[str, Path], at: _Where, problems: List[str]) -> Optional[System]:
+    """The system file, with the components' implementations chosen in [parameters] and the FMUs given."""
     sys_ref = data.get("system")
+    sys_path = None
     if sys_ref is None:
-        sys_path = Path(default_system).resolve() if default_system is not None else None
+        sys_path = hooks.default_system
         if sys_path is None:
-            problems.append(f"{w}system: missing; must be the path of a system file (relative to the scenario file)")
+            problems.append(f"{at('system')}: missing; must be the path of a system file "
+                            "(relative to the scenario file)")
     elif not isinstance(sys_ref, str):
-        problems.append(f"{w}system: {sys_ref!r} is not a string; must be the path of a system file")
-        sys_path = None
+        problems.append(f"{at('system')}: {sys_ref!r} is not a string; must be the path of a system file")
     else:
         sys_path = (path.parent / sys_ref).resolve()
-    if sys_path is not None:
-        try:
-            system = load_system(sys_path, provide=provide)
-        except SystemFileError as e:
-            problems.extend(e.problems)
+    if sys_path is None:
+        return None
+    try:
+        system = load_system(sys_path, provide=hooks.provide, fmus=fmus)
+    except SystemFileError as e:
+        problems.extend(e.problems)
+        return None
+    for comp in fmus:
+        if comp not in system.component_names():
+            problems.append(f"{at('fmus.' + comp)}: unknown component{suggest(comp, system.component_names())}; "
+                            f"components are {listing(system.component_names())}")
+    chosen = _implementations(data, system, hooks, at, problems)
+    if not chosen:
+        return system
+    try:  # the system again, with the chosen FMUs: their variables and connections checked as well
+        return load_system(sys_path, provide=hooks.provide, fmus={**fmus, **chosen})
+    except SystemFileError as e:
+        problems.extend(e.problems)
+        return None
 
-    # --- alternative implementations (component.implementation = "...") ----------------
-    ptable_raw = data.get("parameters", {})
-    chosen: Dict[str, Any] = {}
-    if isinstance(ptable_raw, dict):
-        for comp_name, values in ptable_raw.items():
-            if isinstance(values, dict) and IMPLEMENTATION_KEY in values:
-                chosen[comp_name] = values[IMPLEMENTATION_KEY]
-    if system is not None and chosen:
-        import dataclasses as _dc
 
-        components = list(system.components)
-        for comp_name, impl in chosen.items():
-            key = f"{w}parameters.{comp_name}.{IMPLEMENTATION_KEY}"
-            index = next((i for i, c in enumerate(components) if c.name == comp_name), None)
-            if index is None:
-                problems.append(f"{key}: unknown component{suggest(comp_name, system.component_names())}; "
-                                f"components are {listing(system.component_names())}")
-                continue
-            if implementations is None:
-                problems.append(f"{key}: this tool offers no alternative implementations of components")
-                continue
-            if not isinstance(impl, str):
-                problems.append(f"{key}: {impl!r} is not a string; must name an implementation")
-                continue
+def _implementations(data, system: System, hooks: Hooks, at: _Where, problems: List[str]) -> Dict[str, Path]:
+    """component -> FMU of each ``<component>.implementation = "<name>"`` in [parameters]."""
+    table = data.get("parameters", {})
+    chosen: Dict[str, Path] = {}
+    if not isinstance(table, dict):
+        return chosen
+    for comp_name, values in table.items():
+        if not (isinstance(values, dict) and IMPLEMENTATION_KEY in values):
+            continue
+        impl = values[IMPLEMENTATION_KEY]
+        key = at(f"parameters.{comp_name}.{IMPLEMENTATION_KEY}")
+        if comp_name not in system.component_names():
+            problems.append(f"{key}: unknown component{suggest(comp_name, system.component_names())}; "
+                            f"components are {listing(system.component_names())}")
+        elif hooks.implementations is None:
+            problems.append(f"{key}: this tool offers no alternative implementations of components")
+        elif not isinstance(impl, str):
+            problems.append(f"{key}: {impl!r} is not a string; must name an implementation")
+        else:
             try:
-                fmu = Path(implementations(comp_name, components[index].fmu, impl))
+                chosen[comp_name] = Path(hooks.implementations(comp_name, system.component(comp_name).fmu, impl))
             except ValueError as e:
                 problems.append(f"{key}: {e}")
-                continue
-            components[index] = _dc.replace(components[index], fmu=fmu)
-        system = _dc.replace(system, components=tuple(components))
+    return chosen
 
-    infos = {}
-    if system is not None:
-        infos = {c.name: system.info(c.name) for c in system.components}
 
-    # --- rates ------------------------------------------------------------------------
+def _rates(data, system: Optional[System], infos, at: _Where, problems: List[str]) -> Dict[str, int]:
+    """The step multiple of every component: the system's, or the scenario's [rates]."""
     rates: Dict[str, int] = {c.name: c.step_multiple for c in system.components} if system else {}
-    rate_table = data.get("rates", {})
-    if not isinstance(rate_table, dict):
-        problems.append(f"{w}rates: must be a table of component = step multiple")
-        rate_table = {}
-    for name, k in rate_table.items():
+    table = data.get("rates", {})
+    if not isinstance(table, dict):
+        problems.append(f"{at('rates')}: must be a table of component = step multiple")
+        table = {}
+    for name, k in table.items():
+        key = at(f"rates.{name}")
         if system is not None and name not in infos:
-            problems.append(f"{w}rates.{name}: unknown component{suggest(name, infos)}; components are {listing(infos)}")
+            problems.append(f"{key}: unknown component{suggest(name, infos)}; components are {listing(infos)}")
         elif isinstance(k, bool) or not isinstance(k, int) or k < 1:
-            problems.append(f"{w}rates.{name}: {k!r} is not allowed; must be an integer >= 1")
+            problems.append(f"{key}: {k!r} is not allowed; must be an integer >= 1")
         else:
             rates[name] = k
+    return rates
 
-    def domain(comp, var, value, key):
-        if checks is None:
+
+class _Domain:
+    """The tool's domain check of one value (``Hooks.checks``), its problem added by key."""
+
+    def __init__(self, checks: Optional[Check], infos, at: _Where, problems: List[str]):
+        self.checks, self.infos, self.at, self.problems = checks, infos, at, problems
+
+    def __call__(self, comp: str, var, value, key: str) -> None:
+        if self.checks is None:
             return
         try:
-            msg = checks(comp, infos[comp].model_name, var.name, value)
+            msg = self.checks(comp, self.infos[comp].model_name, var.name, value)
         except Exception as e:  # a broken check is a bug, but say where
             msg = f"the domain check failed: {e!r}"
         if msg:
-            problems.append(f"{w}{key}: {msg}")
+            self.problems.append(f"{self.at(key)}: {msg}")
 
-    # --- parameters ---------------------------------------------------------------------
+
+def _parameters(data, system: Optional[System], infos, domain: _Domain, at: _Where,
+                problems: List[str]) -> Dict[str, Dict[str, Any]]:
+    """[parameters]: component -> {variable: value}, each a parameter of its FMU, in type and range."""
     parameters: Dict[str, Dict[str, Any]] = {}
-    ptable = data.get("parameters", {})
-    if not isinstance(ptable, dict):
-        problems.append(f"{w}parameters: must be a table of component.variable = value")
-        ptable = {}
-    for name, value in _flatten(ptable):
+    table = data.get("parameters", {})
+    if not isinstance(table, dict):
+        problems.append(f"{at('parameters')}: must be a table of component.variable = value")
+        table = {}
+    for name, value in _flatten(table):
         key = f"parameters.{name}"
         if system is None or name.endswith("." + IMPLEMENTATION_KEY):
             continue
-        got = resolve_variable(name, infos, f"{w}{key}", problems)
+        got = resolve_variable(name, infos, at(key), problems)
         if got is None:
             continue
         comp, var = got
         if var.causality != "parameter":
             params = [v.name for v in infos[comp].variables.values() if v.causality == "parameter"]
-            problems.append(f"{w}{key}: {name!r} has causality {var.causality!r}; only parameters may be set here "
+            problems.append(f"{at(key)}: {name!r} has causality {var.causality!r}; only parameters may be set here "
                             f"(parameters of {comp!r}: {listing(params)})")
             continue
         msg = check_value(var, value)
         if msg:
-            problems.append(f"{w}{key}: {msg}")
+            problems.append(f"{at(key)}: {msg}")
             continue
         domain(comp, var, value, key)
         parameters.setdefault(comp, {})[var.name] = float(value) if var.type == "Real" else value
+    return parameters
 
-    # --- record -----------------------------------------------------------------------
+
+def _components_together(parameters, system: Optional[System], infos, hooks: Hooks, path: Path, at: _Where,
+                         problems: List[str]) -> Dict[str, Dict[str, Any]]:
+    """Each component's parameters checked together by ``Hooks.component_check`` (when the values
+    one by one are valid): the values it returns (e.g. file names made absolute) are kept."""
+    if hooks.component_check is None or system is None or problems:
+        return parameters
+    out = dict(parameters)
+    for comp in system.components:
+        values = dict(parameters.get(comp.name, {}))
+        try:
+            used, found = hooks.component_check(comp.name, infos[comp.name].model_name, values, path.parent)
+        except Exception as e:  # a broken check is a bug, but say where
+            used, found = values, [f": the check of the parameters together failed: {e!r}"]
+        for p in found:  # "<variable> = ...: ..." names the key; ": ..." the component
+            sep = "" if p.startswith(":") else "."
+            problems.append(f"{at.prefix('parameters.' + comp.name)}parameters.{comp.name}{sep}{p}")
+        if comp.name in parameters or used:
+            out[comp.name] = dict(used)
+    return {c: v for c, v in out.items() if v or c in parameters}
+
+
+def _record(data, system: Optional[System], infos, at: _Where, problems: List[str]) -> List[str]:
+    """[record] signals: every output of every component by default."""
     rec = data.get("record", {})
     if not isinstance(rec, dict):
-        problems.append(f"{w}record: must be a table with key 'signals'")
+        problems.append(f"{at('record')}: must be a table with key 'signals'")
         rec = {}
-    unknown_keys(rec, _RECORD_KEYS, f"{w}record.", problems)
+    unknown_keys(rec, _RECORD_KEYS, at.prefix("record") + "record.", problems)
     signals: List[str] = []
-    if "signals" in rec:
-        sig = rec["signals"]
-        if not isinstance(sig, list):
-            problems.append(f"{w}record.signals: must be a list of \"component.variable\" strings")
-            sig = []
-        for i, s in enumerate(sig):
-            key = f"record.signals[{i}]"
-            if system is None:
-                continue
-            got = resolve_variable(s, infos, f"{w}{key}", problems)
-            if got is None:
-                continue
-            if got[1].type == "String":
-                problems.append(f"{w}{key}: {s!r} is a String; only Real, Integer and Boolean variables can be recorded")
-            elif s in signals:
-                problems.append(f"{w}{key}: {s!r} is listed twice; list each signal once")
-            else:
-                signals.append(s)
-    elif system is not None:
-        signals = [f"{c}.{v.name}" for c in infos for v in infos[c].outputs() if v.type != "String"]
+    if "signals" not in rec:
+        if system is not None:
+            signals = [f"{c}.{v.name}" for c in infos for v in infos[c].outputs() if v.type != "String"]
+        return signals
+    sig = rec["signals"]
+    if not isinstance(sig, list):
+        problems.append(f"{at('record.signals')}: must be a list of \"component.variable\" strings")
+        sig = []
+    for i, s in enumerate(sig):
+        key = at(f"record.signals[{i}]")
+        if system is None:
+            continue
+        got = resolve_variable(s, infos, key, problems)
+        if got is None:
+            continue
+        if got[1].type == "String":
+            problems.append(f"{key}: {s!r} is a String; only Real, Integer and Boolean variables can be recorded")
+        elif s in signals:
+            problems.append(f"{key}: {s!r} is listed twice; list each signal once")
+        else:
+            signals.append(s)
+    return signals
 
-    # --- events -----------------------------------------------------------------------
+
+def _events(data, system: Optional[System], infos, domain: _Domain, step: Optional[float], stop: Optional[float],
+            at: _Where, problems: List[str]) -> List[Event]:
+    """[[events]]: each on the step grid, before the end, on an input or a tunable parameter."""
     events: List[Event] = []
-    etable = data.get("events", [])
-    if not isinstance(etable, list):
-        problems.append(f"{w}events: must be an array of tables ([[events]])")
-        etable = []
-    for i, ev in enumerate(etable):
+    table = data.get("events", [])
+    if not isinstance(table, list):
+        problems.append(f"{at('events')}: must be an array of tables ([[events]])")
+        table = []
+    for i, ev in enumerate(table):
         key = f"events[{i}]"
+        k = at(key)
         if not isinstance(ev, dict):
-            problems.append(f"{w}{key}: must be a table with keys {listing(_EVENT_KEYS)}")
+            problems.append(f"{k}: must be a table with keys {listing(_EVENT_KEYS)}")
             continue
         n_before = len(problems)
-        unknown_keys(ev, _EVENT_KEYS, f"{w}{key}.", problems)
-        t = _number(ev, "time", f"{w}{key}.", problems, positive=False)
+        unknown_keys(ev, _EVENT_KEYS, f"{k}.", problems)
+        t = _number(ev, "time", f"{k}.", problems, positive=False)
         if t is not None and step is not None:
             if not _on_grid(t, step):
-                problems.append(f"{w}{key}.time: {t!r} is not on the step grid; must be a multiple of step = {step!r}")
+                problems.append(f"{k}.time: {t!r} is not on the step grid; must be a multiple of step = {step!r}")
             if stop is not None and t >= stop * (1 - _GRID_TOLERANCE):
-                problems.append(f"{w}{key}.time: {t!r} is not before the end: nothing would step after it; "
+                problems.append(f"{k}.time: {t!r} is not before the end: nothing would step after it; "
                                 f"must be within [0, stop_time = {stop!r})")
         action = ev.get("action")
         if action not in ACTIONS:
-            problems.append(f"{w}{key}.action: {action!r} is not an action{suggest(str(action), ACTIONS)}; "
+            problems.append(f"{k}.action: {action!r} is not an action{suggest(str(action), ACTIONS)}; "
                             f"must be one of {listing(ACTIONS)}")
             action = None
         duration = 0.0
         if action == "ramp":
-            d = _number(ev, "duration", f"{w}{key}.", problems)
+            d = _number(ev, "duration", f"{k}.", problems)
             if d is not None and step is not None and not _on_grid(d, step):
-                problems.append(f"{w}{key}.duration: {d!r} is not on the step grid; must be a multiple of step = {step!r}")
+                problems.append(f"{k}.duration: {d!r} is not on the step grid; must be a multiple of step = {step!r}")
             duration = d or 0.0
         elif "duration" in ev and action is not None:
-            problems.append(f"{w}{key}.duration: only a ramp has a duration; remove it or use action = \"ramp\"")
+            problems.append(f"{k}.duration: only a ramp has a duration; remove it or use action = \"ramp\"")
         if "value" not in ev:
-            problems.append(f"{w}{key}.value: missing; must be the new value (set, ramp) or the offset (bias)")
+            problems.append(f"{k}.value: missing; must be the new value (set, ramp) or the offset (bias)")
         var = comp = None
         if "variable" not in ev:
-            problems.append(f"{w}{key}.variable: missing; must be \"component.variable\" (an input or a tunable parameter)")
+            problems.append(f"{k}.variable: missing; must be \"component.variable\" (an input or a tunable parameter)")
         elif system is not None:
-            got = resolve_variable(ev["variable"], infos, f"{w}{key}.variable", problems)
+            got = resolve_variable(ev["variable"], infos, f"{k}.variable", problems)
             if got is not None:
                 comp, var = got
                 if not (var.causality == "input" or (var.causality == "parameter" and var.variability == "tunable")):
-                    problems.append(f"{w}{key}.variable: {ev['variable']!r} has causality {var.causality!r} and "
+                    problems.append(f"{k}.variable: {ev['variable']!r} has causality {var.causality!r} and "
                                     f"variability {var.variability!r}; must be an input or a tunable parameter")
                     var = None
         if var is not None and action is not None and "value" in ev:
             value = ev["value"]
             if action in ("bias", "ramp") and var.type != "Real":
-                problems.append(f"{w}{key}.action: {action!r} needs a Real variable but {ev['variable']!r} is "
+                problems.append(f"{k}.action: {action!r} needs a Real variable but {ev['variable']!r} is "
                                 f"{var.type}; use action = \"set\"")
             elif action == "bias":
                 if not (_is_number(value) and math.isfinite(value)):
-                    problems.append(f"{w}{key}.value: {value!r} is not a number; a bias must be a finite number")
+                    problems.append(f"{k}.value: {value!r} is not a number; a bias must be a finite number")
             else:
                 msg = check_value(var, value)
                 if msg:
-                    problems.append(f"{w}{key}.value: {msg}")
+                    problems.append(f"{k}.value: {msg}")
                 else:
                     domain(comp, var, value, f"{key}.value")
         if len(problems) == n_before and var is not None and step is not None:
@@ -412,10 +659,4 @@ def load_scenario(path, default_system=None, checks: Optional[Check] = None,
             events.append(Event(time=t, action=action, component=comp, variable=var.name, value=value,
                                 duration=duration, step_index=round(t / step),
                                 duration_steps=round(duration / step) if duration else 0))
-
-    if problems:
-        raise ScenarioError(problems)
-    events.sort(key=lambda e: e.step_index)
-    return Scenario(path=path, description=description, system=system, experiment=experiment,
-                    rates=rates, parameters=parameters, signals=tuple(signals), events=tuple(events),
-                    data=data)
+    return events

@@ -9,7 +9,7 @@ A system file is TOML::
     step_multiple = 1                      # optional, default 1; a scenario may override
     [[connections]]
     from = "operator.F_user"               # an output
-    to = "controller.F_user"               # an input of the same type
+    to = "controller.F_user"               # an input of the same type and unit
 
 ``load_system`` checks the file against the FMUs' model descriptions and raises
 :class:`SystemFileError` listing every problem.
@@ -201,16 +201,23 @@ def unknown_keys(table: Mapping, allowed, where: str, problems: List[str]) -> No
             problems.append(f"{where}{key}: unknown key{suggest(key, allowed)}; allowed keys are {listing(allowed)}")
 
 
+def _unit(var: VariableInfo) -> str:
+    return repr(var.unit) if var.unit else "no unit"
+
+
 #: Called with the path of each FMU a system names, before the file is read: a tool that
 #: can make FMUs builds a missing or stale one there (any exception it raises propagates).
 Provide = Callable[[Path], None]
 
 
-def load_system(path, provide: Optional[Provide] = None) -> System:
+def load_system(path, provide: Optional[Provide] = None, fmus: Optional[Mapping[str, Path]] = None) -> System:
     """Read and validate a system file; raise SystemFileError listing every problem.
 
     provide: see :data:`Provide`.
+    fmus: component name -> an FMU file that implements it instead of the one the file names
+    (checked in the same way: its variables against the connections).
     """
+    fmus = dict(fmus or {})
     path = Path(path).resolve()
     problems: List[str] = []
     data = _read_toml(path, problems)
@@ -246,6 +253,8 @@ def load_system(path, provide: Optional[Provide] = None) -> System:
             multiple = 1
         fmu = spec.get("fmu")
         info = None
+        if name in fmus:
+            fmu = str(Path(fmus[name]).resolve())
         if not isinstance(fmu, str) or not fmu:
             problems.append(f"{f}: {key}.fmu: missing or not a string; must be the path of an .fmu file "
                             "(relative to the system file's folder)")
@@ -297,6 +306,9 @@ def load_system(path, provide: Optional[Provide] = None) -> System:
         if src is not None and dst is not None and src[1].type != dst[1].type:
             problems.append(f"{f}: {key}: {c['from']!r} is {src[1].type} but {c['to']!r} is {dst[1].type}; "
                             "the types must match")
+        elif src is not None and dst is not None and (src[1].unit or "") != (dst[1].unit or ""):
+            problems.append(f"{f}: {key}: {c['from']!r} is in {_unit(src[1])} but {c['to']!r} is in "
+                            f"{_unit(dst[1])}; the units of connected variables must be the same")
         if isinstance(c.get("to"), str) and "to" in c:
             if c["to"] in fed:
                 problems.append(f"{f}: {key}.to: input {c['to']!r} is already fed by connections[{fed[c['to']]}]; "

@@ -18,6 +18,9 @@ from typing import Any, Optional
 from .system import VariableInfo
 
 
+INT32_MIN, INT32_MAX = -2**31, 2**31 - 1  # the range of fmi2Integer
+
+
 def _is_number(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
@@ -29,16 +32,25 @@ def allowed(var: VariableInfo) -> str:
     if var.type == "String":
         return "a string"
     kind = "an integer" if var.type == "Integer" else "a finite number"
-    if var.min is None and var.max is None:
+    lo_bound, hi_bound = var.min, var.max
+    if var.type == "Integer":  # 32 bits, and within min and max when the modelDescription has them
+        lo_bound = INT32_MIN if lo_bound is None else max(lo_bound, INT32_MIN)
+        hi_bound = INT32_MAX if hi_bound is None else min(hi_bound, INT32_MAX)
+    if lo_bound is None and hi_bound is None:
         return kind
-    lo = "-inf" if var.min is None else f"{var.min:g}"
-    hi = "inf" if var.max is None else f"{var.max:g}"
+    lo = "-inf" if lo_bound is None else f"{lo_bound:g}"
+    hi = "inf" if hi_bound is None else f"{hi_bound:g}"
     unit = f" {var.unit}" if var.unit else ""
     return f"{kind} in [{lo}, {hi}]{unit}"
 
 
 def check_value(var: VariableInfo, value: Any) -> Optional[str]:
-    """'<what is wrong>; <what is allowed>' when value does not fit var's type and range, else None."""
+    """'<what is wrong>; <what is allowed>' when value does not fit var's type and range, else None.
+
+    Boolean: a bool only (not 0 or 1). Integer: an int, not a bool, within 32 bits
+    [-2**31, 2**31 - 1]. Real: a finite int or float. String: a str. Real and Integer
+    within the variable's min and max (from the modelDescription) when it has them.
+    """
     ok = {
         "Real": _is_number(value) and math.isfinite(value),
         "Integer": isinstance(value, int) and not isinstance(value, bool),
@@ -47,6 +59,8 @@ def check_value(var: VariableInfo, value: Any) -> Optional[str]:
     }.get(var.type, False)
     if not ok:
         return f"{value!r} is not {var.type}; must be {allowed(var)}"
+    if var.type == "Integer" and not INT32_MIN <= value <= INT32_MAX:
+        return f"{value!r} is out of range; must be {allowed(var)}"
     if var.type in ("Real", "Integer"):
         if (var.min is not None and value < var.min) or (var.max is not None and value > var.max):
             return f"{value!r} is out of range; must be {allowed(var)}"

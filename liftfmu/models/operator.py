@@ -78,7 +78,8 @@ INTERFACE = Interface(
         param("pulse_width", 0.5, "s", "Duration of each pulse of the pulses profile", min=0.0, min_exclusive=True),
         param("pulse_period", 2.0, "s", "Period of the pulses profile (start to start)", min=0.0,
               min_exclusive=True),
-        param("table_file", "", "", "CSV file of the table profile: time (s), force (N) per line, optional header"),
+        param("table_file", "", "", "CSV file of the table profile: time (s), force (N) per line, optional header",
+              file=True),
         param("target_x", 3.0, "m", "Closed loop: the position where the person wants the lift to stop"),
         param("reaction_delay", 0.2, "s", "Closed loop: the person acts on x and v as they were this long ago",
               min=0.1, max=0.3),
@@ -148,6 +149,8 @@ class Params:
                             "of time (s), force (N) rows")
         if problems:
             raise ParameterError(problems)
+        if v["profile"] == "table":
+            read_table(v["table_file"])  # the file initial() will read: its problems now, by name
         return cls(sample_period=v["reaction_delay"] / SAMPLES_PER_DELAY, **v)
 
 

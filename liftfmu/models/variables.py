@@ -19,6 +19,7 @@ INTEGER = "Integer"
 BOOLEAN = "Boolean"
 STRING = "String"
 _TYPES = (REAL, INTEGER, BOOLEAN, STRING)
+INT32_MIN, INT32_MAX = -2**31, 2**31 - 1  # fmi2Integer
 
 
 class ParameterError(ValueError):
@@ -45,6 +46,13 @@ class Var:
     choices: allowed values (String parameters).
     min_exclusive: True when the bound ``min`` itself is not allowed (L > 0).
     tunable: a parameter that may change during the simulation (events).
+    file: a String parameter that names a file the model reads (a scenario's relative
+        name is relative to the scenario's folder).
+
+    The value rules are those of the orchestrator's ``check_value`` (Boolean: bool only;
+    Integer: an int, not a bool, within 32 bits; Real: a finite number; String: str;
+    min and max as in the modelDescription): the FMU checks what it is given the same way.
+    :meth:`check_in_model` is what only the model knows (choices, an exclusive bound).
     """
 
     name: str
@@ -57,10 +65,13 @@ class Var:
     choices: Tuple[str, ...] = ()
     min_exclusive: bool = False
     tunable: bool = False
+    file: bool = False
 
     def __post_init__(self):
         if self.type not in _TYPES:
             raise TypeError(f"variable {self.name}: type {self.type!r} is not one of {_TYPES}")
+        if self.file and self.type != STRING:
+            raise TypeError(f"variable {self.name}: only a String parameter can name a file")
 
     def allowed(self) -> str:
         """The allowed values, in words, for error messages."""
@@ -82,22 +93,27 @@ class Var:
         if self.type == STRING:
             if not isinstance(value, str):
                 return f"{self.name} = {value!r}: must be {self.allowed()}"
-            if self.choices and value not in self.choices:
-                return f"{self.name} = {value!r} is not allowed: must be {self.allowed()}"
-            return None
+            return self.check_in_model(value)
         if self.type == BOOLEAN:
-            if not isinstance(value, (bool, int)) or (isinstance(value, int) and value not in (0, 1)):
+            if not isinstance(value, bool):
                 return f"{self.name} = {value!r}: must be true or false"
             return None
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return f"{self.name} = {value!r}: must be {self.allowed()}"
-        if self.type == INTEGER and int(value) != value:
+        if self.type == INTEGER and (not isinstance(value, int) or not INT32_MIN <= value <= INT32_MAX):
             return f"{self.name} = {value!r}: must be {self.allowed()}"
         if not math.isfinite(value):
             return f"{self.name} = {value!r}: must be {self.allowed()}"
-        if self.min is not None and (value < self.min or (self.min_exclusive and value == self.min)):
+        if (self.min is not None and value < self.min) or (self.max is not None and value > self.max):
             return f"{self.name} = {value:g} is out of range: must be {self.allowed()}"
-        if self.max is not None and value > self.max:
+        return self.check_in_model(value)
+
+    def check_in_model(self, value: Any) -> Optional[str]:
+        """What only the model knows of a value that fits the variable's type, min and max (as the
+        modelDescription states them): the choices of a String, an exclusive lower bound."""
+        if self.choices and value not in self.choices:
+            return f"{self.name} = {value!r} is not allowed: must be {self.allowed()}"
+        if self.min_exclusive and self.min is not None and isinstance(value, (int, float)) and value == self.min:
             return f"{self.name} = {value:g} is out of range: must be {self.allowed()}"
         return None
 
