@@ -77,7 +77,8 @@ def component_check(component: str, model_name: str, values: Mapping[str, Any], 
     Every parameter the model declares a file (``param(..., file=True)``) names a file
     relative to the scenario's folder: made absolute here. Then the model's own
     ``Params.from_values`` makes its cross-parameter checks (e.g. b_min <= b_max; a table
-    file, read now, when the profile is "table"). Returns (the values to use, problems).
+    file named when the profile is "table"), and ``Params.read_files``, when the model has
+    it, reads the files as the FMU will. Returns (the values to use, problems).
     """
     model = MODELS.get(model_name)
     if model is None:
@@ -88,7 +89,9 @@ def component_check(component: str, model_name: str, values: Mapping[str, Any], 
         if var.file and isinstance(name, str) and name.strip() and not Path(name).is_absolute():
             used[var.name] = str((Path(folder) / name).resolve())
     try:
-        model.Params.from_values(used)
+        checked = model.Params.from_values(used)
+        if hasattr(checked, "read_files"):
+            checked.read_files()
     except ParameterError as exc:
         return used, exc.problems
     except (OSError, ValueError) as exc:  # e.g. an unreadable file

@@ -149,9 +149,13 @@ class Params:
                             "of time (s), force (N) rows")
         if problems:
             raise ParameterError(problems)
-        if v["profile"] == "table":
-            read_table(v["table_file"])  # the file initial() will read: its problems now, by name
         return cls(sample_period=v["reaction_delay"] / SAMPLES_PER_DELAY, **v)
+
+    def read_files(self) -> None:
+        """Read the files these parameters name, as initial() will (the table of the table profile):
+        ParameterError naming table_file, the file and the line when one cannot be used."""
+        if self.profile == "table":
+            read_table(self.table_file)
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from typing import Dict
 
 import pytest
 
-from scenario_runs import REPEATED, SHIPPED, Failed, run_many, with_algorithm
+from scenario_runs import REPEATED, SHIPPED, Failed, run_many
 
 
 @dataclass(frozen=True)
@@ -28,17 +28,14 @@ class Runs:
         return outcome
 
 
-def _run_all(tmp_path_factory, label, stems, make_path=None) -> Runs:
+def _run_all(tmp_path_factory, label, stems, algorithm=None) -> Runs:
     base = tmp_path_factory.mktemp(label)
     by_stem = {p.stem: p for p in SHIPPED}
     jobs, dirs = [], {}
     for stem in stems:
-        path = by_stem[stem]
-        if make_path is not None:
-            path = make_path(path, base)
         dirs[stem] = base / stem
-        jobs.append((stem, path, dirs[stem]))
-    return Runs(run_many(jobs), dirs)
+        jobs.append((stem, by_stem[stem], dirs[stem]))
+    return Runs(run_many(jobs, algorithm), dirs)
 
 
 @pytest.fixture(scope="session")
@@ -49,11 +46,8 @@ def shipped_runs(tmp_path_factory) -> Runs:
 
 @pytest.fixture(scope="session")
 def jacobi_runs(tmp_path_factory) -> Runs:
-    """Every shipped scenario again, from a copy with experiment.algorithm = "jacobi"."""
-    def jacobi_copy(path, base):
-        return with_algorithm(path, base / f"{path.stem}.jacobi.toml", "jacobi")
-
-    return _run_all(tmp_path_factory, "jacobi", [p.stem for p in SHIPPED], jacobi_copy)
+    """Every shipped scenario again, changed to experiment.algorithm = "jacobi" (Scenario.with_experiment)."""
+    return _run_all(tmp_path_factory, "jacobi", [p.stem for p in SHIPPED], "jacobi")
 
 
 @pytest.fixture(scope="session")

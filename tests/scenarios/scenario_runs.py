@@ -1,4 +1,4 @@
-"""Helpers of the shipped-scenario suite: run many scenarios on both cores, rewrite scenario files.
+"""Helpers of the shipped-scenario suite: run many scenarios on both cores, change scenarios (as values).
 
 Kept out of conftest.py so that the worker processes (spawned, not forked: fmpy and
 pythonfmu hold native state that a fork would share) can import ``run_one``.
@@ -7,12 +7,10 @@ pythonfmu hold native state that a fork would share) can import ``run_one``.
 from __future__ import annotations
 
 import os
-import re
-import tomllib
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Dict, Iterable, Mapping, Tuple
+from typing import Dict, Iterable, Mapping, Optional, Tuple
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO_DIR = ROOT / "scenarios"
@@ -34,8 +32,9 @@ class Failed:
         return f"{self.path}: {self.error}"
 
 
-def run_one(path: str, out_dir: str):
-    """run_scenario(path, out_dir, plot=False) in a worker; the Outcome pickles back whole.
+def run_one(path: str, out_dir: str, algorithm: Optional[str] = None):
+    """run_scenario(path, out_dir, plot=False) in a worker, with experiment.algorithm changed when
+    ``algorithm`` is given (:func:`with_algorithm`); the Outcome pickles back whole.
 
     build=False: the parent made sure the FMUs are up to date, so two workers never
     rebuild fmus/ at the same time.
@@ -45,48 +44,33 @@ def run_one(path: str, out_dir: str):
     from liftfmu.run import run_scenario
 
     try:
-        return run_scenario(path, out_dir=out_dir, plot=False, build=False)
+        scenario = with_algorithm(Path(path), algorithm) if algorithm else path
+        return run_scenario(scenario, out_dir=out_dir, plot=False, build=False)
     except Exception as exc:  # reported by the test that needs this run, not by the fixture
         problems = getattr(exc, "problems", None)
         text = "\n".join(problems) if problems else f"{type(exc).__name__}: {exc}"
         return Failed(path, text + "\n" + traceback.format_exc(limit=3))
 
 
-def run_many(jobs: Iterable[Tuple[str, Path, Path]]) -> Dict[str, object]:
-    """{key: Outcome or Failed} for each (key, scenario path, out dir), on up to two processes."""
+def run_many(jobs: Iterable[Tuple[str, Path, Path]], algorithm: Optional[str] = None) -> Dict[str, object]:
+    """{key: Outcome or Failed} for each (key, scenario path, out dir), on up to two processes
+    (with experiment.algorithm = ``algorithm`` when given)."""
     from liftfmu.run import ensure_fmus
 
     ensure_fmus(quiet=True)
     jobs = list(jobs)
     workers = max(1, min(2, os.cpu_count() or 1, len(jobs)))
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        futures = {key: pool.submit(run_one, str(path), str(out)) for key, path, out in jobs}
+        futures = {key: pool.submit(run_one, str(path), str(out), algorithm) for key, path, out in jobs}
         return {key: f.result() for key, f in futures.items()}
 
 
-def with_algorithm(src: Path, dest: Path, algorithm: str) -> Path:
-    """A copy of scenario ``src`` at ``dest`` with experiment.algorithm replaced, everything else
-    kept; the system file and the operator's table file are made absolute (the copy lives elsewhere)."""
-    text = src.read_text(encoding="utf-8")
-    data = tomllib.loads(text)
-    text, n = re.subn(r'(?m)^(\s*algorithm\s*=\s*)"[^"]*"', rf'\g<1>"{algorithm}"', text)
-    if n == 0:
-        text = text.replace("[experiment]\n", f'[experiment]\nalgorithm = "{algorithm}"\n', 1)
-    system = Path(data["system"]) if "system" in data else SHIPPED_SYSTEM
-    if not system.is_absolute():
-        system = (src.parent / system).resolve()
-    if "system" in data:
-        text = re.sub(r'(?m)^system\s*=\s*"[^"]*"', f'system = "{system.as_posix()}"', text)
-    else:
-        text = f'system = "{system.as_posix()}"\n' + text
-    table = data.get("parameters", {}).get("operator", {}).get("table_file")
-    if table and not Path(table).is_absolute():
-        absolute = (src.parent / table).resolve().as_posix()
-        text = re.sub(r'(?m)^(\s*operator\.table_file\s*=\s*)"[^"]*"', rf'\g<1>"{absolute}"', text)
-    dest.write_text(text, encoding="utf-8")
-    check = tomllib.loads(text)
-    assert check["experiment"]["algorithm"] == algorithm, dest
-    return dest
+def with_algorithm(src: Path, algorithm: str):
+    """Scenario ``src`` as liftfmu loads it, with experiment.algorithm changed and everything else
+    kept: a changed scenario, validated again (``Scenario.with_experiment``)."""
+    from liftfmu.run import load
+
+    return load(src, build=False).with_experiment(algorithm=algorithm, source=f"algorithm {algorithm}")
 
 
 def structured(time, signals: Mapping[str, object], names=MAIN_SIGNALS):

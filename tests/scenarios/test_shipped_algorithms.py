@@ -21,17 +21,17 @@ STEMS = [p.stem for p in SHIPPED]
 
 
 def test_the_jacobi_copy_changes_only_the_algorithm(tmp_path):
-    """The copies keep the shipped system and the table profile, by absolute path."""
+    """The changed scenario keeps the shipped system and the table profile (by absolute path)."""
     src = next(p for p in SHIPPED if p.stem == "reversal_linear")
-    copy = with_algorithm(src, tmp_path / "copy.toml", "jacobi")
+    copy = with_algorithm(src, "jacobi")
     with open(src, "rb") as f:
         a = tomllib.load(f)
-    with open(copy, "rb") as f:
-        b = tomllib.load(f)
+    b = copy.data
     assert b["experiment"] == {**a["experiment"], "algorithm": "jacobi"}
-    assert b["system"] == str((src.parent / "systems" / "floor_lift.toml").resolve())
-    table = b["parameters"]["operator"].pop("table_file")
-    assert table == str((src.parent / a["parameters"]["operator"].pop("table_file")).resolve())
+    assert copy.experiment.algorithm == "jacobi"
+    assert copy.system.path == (src.parent / "systems" / "floor_lift.toml").resolve()
+    table = copy.parameters["operator"]["table_file"]
+    assert table == str((src.parent / a["parameters"]["operator"]["table_file"]).resolve())
     assert b["parameters"] == a["parameters"] and b["description"] == a["description"]
 
 
