@@ -177,7 +177,11 @@ class Scenario:
 
     def with_fmu(self, component: str, fmu, source: str = "changed FMU") -> "Scenario":
         """The component implemented by another FMU file (its variables and connections checked again)."""
-        return self.changed((), source, fmus={component: Path(fmu)})
+        return self.with_fmus({component: fmu}, source)
+
+    def with_fmus(self, fmus: Mapping[str, Any], source: str = "changed FMUs") -> "Scenario":
+        """Components implemented by other FMU files, component -> FMU path, all at once."""
+        return self.changed((), source, fmus={c: Path(f) for c, f in fmus.items()})
 
     def with_set(self, items: Sequence[str], prefix: str = "--set") -> "Scenario":
         """``["component.parameter=value", ...]`` from a command line, all applied at once; each

@@ -6,7 +6,6 @@ component at the base step, as SSP 1.0 knows no multirate. They must agree withi
 cross-check band criterion (fmpy.util.validate_result).
 """
 
-import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -29,9 +28,7 @@ def _orchestrator_rows(scenario):
     from liftfmu.export import comparable_scenario
 
     comparable = comparable_scenario(scenario)
-    comparable = dataclasses.replace(
-        comparable, experiment=dataclasses.replace(comparable.experiment, output_interval=comparable.experiment.step),
-        signals=SIGNALS)
+    comparable = comparable.with_experiment(output_interval=comparable.experiment.step).with_signals(SIGNALS)
     result = simulate(comparable)
     rows = np.zeros(len(result.time), dtype=[("time", float)] + [(s, float) for s in SIGNALS])
     rows["time"] = result.time
@@ -150,11 +147,8 @@ def test_the_controller_alone_in_ecos_reproduces_its_outputs_recorded_in_a_syste
     recorded = ("controller.F_user", "controller.v", "controller.v_d", "controller.F_motor",
                 "controller.F_user_filtered", "controller.admittance_damping")
     fmu = fmu_dir / f"{implementation}.fmu"
-    components = tuple(dataclasses.replace(c, fmu=fmu) if c.name == "controller" else c
-                       for c in scenario.system.components)
-    scenario = dataclasses.replace(
-        scenario, system=dataclasses.replace(scenario.system, components=components), signals=recorded,
-        experiment=dataclasses.replace(scenario.experiment, output_interval=scenario.experiment.step))
+    scenario = (scenario.with_fmu("controller", fmu).with_signals(recorded)
+                .with_experiment(output_interval=scenario.experiment.step))
     run = simulate(scenario)
     mode = scenario.parameters["controller"]["mode"]
     h = scenario.experiment.step

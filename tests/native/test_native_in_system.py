@@ -1,7 +1,6 @@
 """The native controller in the closed loop: every shipped scenario (the regression cases),
 stepped in the same system with controller.implementation = "python" and "native"."""
 
-import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -19,9 +18,8 @@ CONTROLLER_OUTPUTS = ("controller.v_d", "controller.F_motor", "controller.fault"
 
 def _with_implementation(scenario, fmu_dir, name):
     fmu = fmu_dir / ("ControllerNative.fmu" if name == "native" else "Controller.fmu")
-    components = tuple(dataclasses.replace(c, fmu=fmu) if c.name == "controller" else
-                       dataclasses.replace(c, fmu=fmu_dir / c.fmu.name) for c in scenario.system.components)
-    return dataclasses.replace(scenario, system=dataclasses.replace(scenario.system, components=components))
+    return scenario.with_fmus({c.name: fmu if c.name == "controller" else fmu_dir / c.fmu.name
+                               for c in scenario.system.components}, source=f"the {name} controller")
 
 
 @pytest.mark.parametrize("scenario_path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
