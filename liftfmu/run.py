@@ -29,7 +29,6 @@ from orchestrator.system import fmu_info
 from . import metrics as _metrics
 from .build import PROJECT_DIR
 from .catalog import FMUS, implementations
-from .models import operator
 from .models.variables import ParameterError
 from .slaves.pythonfmu_compat import is_generic_error_line
 from .provision import ensure_fmus, provide  # noqa: F401 (ensure_fmus: part of this module's API)
@@ -180,13 +179,15 @@ def check_output_folder(out: Path) -> None:
 
 
 def target_of(scenario: Scenario) -> Optional[float]:
-    """The closed-loop operator's target position, when the scenario has one."""
+    """The position the scenario means the lift to reach: the first component whose model
+    declares a goal (``target_position(params)``, the closed-loop caregiver's target_x)."""
     for comp in scenario.system.components:
-        if _model_name(comp.fmu) != "Operator":
-            continue
-        values = {**operator.INTERFACE.defaults(), **scenario.parameters.get(comp.name, {})}
-        if values["profile"] == "closed_loop":
-            return float(values["target_x"])
+        model = MODELS.get(_model_name(comp.fmu))
+        goal = getattr(model, "target_position", None)
+        if goal is not None:
+            target = goal(model.Params.from_values(dict(scenario.parameters.get(comp.name, {}))))
+            if target is not None:
+                return float(target)
     return None
 
 

@@ -174,6 +174,12 @@ class State:
     integral: float = 0.0  # N, the integral part of the person's force
 
 
+def target_position(params: Params) -> Optional[float]:
+    """Where this caregiver means to bring the lift (m), for the time-to-target metrics; None
+    for a force profile, which has no target. A model module that has a goal says it here."""
+    return params.target_x if params.profile == "closed_loop" else None
+
+
 def read_table(path: str) -> Tuple[Tuple[float, ...], Tuple[float, ...]]:
     """Read a time,force CSV file. Raises ParameterError naming table_file, the file and the line."""
     def problem(what: str) -> ParameterError:
