@@ -14,6 +14,7 @@ from fmpy import read_model_description
 
 from liftfmu.catalog import python_fmus
 from tests.integration.fmi_driver import Instance, instance
+from tests.platforms import needs_linux64
 
 pytestmark = pytest.mark.fmu
 
@@ -111,6 +112,7 @@ BARE_CASES = {
 
 
 @pytest.mark.parametrize("name", NAMES)
+@needs_linux64  # the bare host loads binaries/linux64
 def test_each_fmu_runs_where_python_has_no_numpy_nor_liftfmu(fmu_dir, tmp_path, name):
     real, string, inputs, read, check = BARE_CASES[name]
     result = _bare_run(fmu_dir / f"{name}.fmu", tmp_path, real, string, inputs, steps=200, read=read)
@@ -126,6 +128,7 @@ def _tree_copy(tmp_path, name):
     return src
 
 
+@needs_linux64
 def test_the_bare_host_would_catch_an_fmu_that_imports_numpy(tmp_path):
     """Negative control: the bare-host check is able to fail."""
     from liftfmu.build import build_fmu

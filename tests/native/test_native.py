@@ -6,6 +6,7 @@ tests/integration/fmi_driver.py's ``Instance``, side by side, with the same inpu
 """
 
 import math
+import os
 import random
 import shutil
 import subprocess
@@ -20,8 +21,9 @@ from fmpy.fmi1 import FMICallException
 
 from liftfmu.models import controller as model
 from tests.integration.fmi_driver import Instance
+from tests.platforms import LDD, needs_linux64
 
-pytestmark = pytest.mark.fmu
+pytestmark = [pytest.mark.fmu, needs_linux64]
 
 HERE = Path(__file__).resolve().parent
 OUTPUTS = ("v_d", "F_motor", "fault", "F_user_filtered", "admittance_damping", "fault_code")
@@ -572,7 +574,7 @@ def test_a_c_host_runs_it_without_any_python(native_fmu, tmp_path, mode):
     library = unzip / "binaries" / "linux64" / "ControllerNative.so"
     steps, dt, F, mass = 400, 0.001, 30.0, 150.0
     run = subprocess.run([str(host), str(library), md.guid, mode, repr(F), str(steps), repr(dt), repr(mass)],
-                         capture_output=True, text=True, env={"PATH": "/usr/bin:/bin"}, timeout=60)
+                         capture_output=True, text=True, env={"PATH": os.defpath}, timeout=60)
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr
     lines = run.stdout.splitlines()
     assert "fmu_mapped 1" in lines, "the scan of /proc/self/maps did not see the FMU's library"
@@ -583,8 +585,9 @@ def test_a_c_host_runs_it_without_any_python(native_fmu, tmp_path, mode):
     worst = max(abs(a - b) for row, ref in zip(rows, expected) for a, b in zip(row, ref))
     assert worst <= TOLERANCE
     assert rows[-1][0] > 0.1 and rows[-1][1] != 0.0
-    ldd = subprocess.run(["ldd", str(library)], capture_output=True, text=True)
-    assert "python" not in ldd.stdout, ldd.stdout
+    if LDD is not None:  # the dynamic linker's view too, where it can be asked
+        ldd = subprocess.run([LDD, str(library)], capture_output=True, text=True)
+        assert "python" not in ldd.stdout, ldd.stdout
 
 
 def _ecos_cli():

@@ -8,7 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytestmark = [pytest.mark.fmu, pytest.mark.slow]
+from tests.platforms import needs_linux64
+
+pytestmark = [pytest.mark.fmu, pytest.mark.slow, needs_linux64]
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))
