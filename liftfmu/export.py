@@ -22,7 +22,10 @@ from typing import Dict, List, Tuple
 from orchestrator import Scenario
 from orchestrator.errors import ConfigError
 from orchestrator.container import write_container
-from orchestrator.ssp import write_ssp
+from orchestrator.engines.ecos import simulate_ssp_ecos, simulate_ssp_ecos_cli
+from orchestrator.engines.fmpy_ssp import simulate_ssp_fmpy
+from orchestrator.ssp.read import read_ssp_checked
+from orchestrator.ssp.write import write_ssp
 
 from .run import load
 
@@ -99,24 +102,13 @@ ENGINES = ("ecos", "ecos-cli", "fmpy")
 def run_ssp(ssp_path, engine: str = "ecos"):
     """Run an SSP package in another engine; a structured array ('time' and every recorded signal).
 
-    The package is checked first (:func:`orchestrator.ssp.read_ssp_checked`): a malformed
+    The package is checked first (:func:`orchestrator.ssp.read.read_ssp_checked`): a malformed
     archive, an SSD not valid against the schema or a component whose FMU is missing
-    raises ``SspError`` listing the problems.
+    raises ``SspError`` listing the problems. A failed run raises
+    :class:`orchestrator.engines.EngineError` (exit 1).
     """
-    from orchestrator.ssp import (read_ssp_checked, simulate_ssp_ecos, simulate_ssp_ecos_cli,
-                                  simulate_ssp_fmpy)
-
     if engine not in ENGINES:
         raise ExportError([f"engine {engine!r} is not known: must be one of {', '.join(ENGINES)}"])
     read_ssp_checked(ssp_path)
     run = {"ecos": simulate_ssp_ecos, "ecos-cli": simulate_ssp_ecos_cli, "fmpy": simulate_ssp_fmpy}[engine]
     return run(ssp_path)
-
-
-def structured_csv(rows) -> str:
-    """A structured array in the FMI cross-check CSV layout (quoted header, time first)."""
-    names = list(rows.dtype.names)
-    lines = [",".join(f'"{n}"' for n in names)]
-    cols = [rows[n].tolist() for n in names]
-    lines.extend(",".join(repr(float(v)) if isinstance(v, float) else str(int(v)) for v in row) for row in zip(*cols))
-    return "\n".join(lines) + "\n"

@@ -1,16 +1,14 @@
-"""Plots of a result folder (signals.csv), through matplotlib's Agg backend (no screen needed)."""
+"""Plots of a result folder (read by orchestrator.results.read_result), through matplotlib's Agg backend (no screen needed)."""
 
 from __future__ import annotations
 
-import csv
 import io
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence
-
-import numpy as np
+from typing import List, Optional, Sequence
 
 from orchestrator.errors import ConfigError
 from orchestrator.files import atomic_write
+from orchestrator.results import read_result
 
 # panels of the default plot: (title, unit, signals)
 DEFAULT_PANELS = (
@@ -28,37 +26,6 @@ class PlotError(ConfigError):
     kind = "plot request"
 
 
-def read_signals(csv_path: Path) -> Dict[str, np.ndarray]:
-    """A cross-check CSV as {name: array}, "time" included."""
-    try:
-        with open(csv_path, newline="") as f:
-            rows = list(csv.reader(f))
-    except FileNotFoundError:
-        raise PlotError(f"{csv_path}: no such file") from None
-    if len(rows) < 2:
-        raise PlotError(f"{csv_path}: no data rows")
-    header = rows[0]
-    if not header or header[0] != "time":
-        raise PlotError(f"{csv_path}: the first column is {header[0] if header else 'missing'!r}, not 'time'; "
-                        "a signals CSV has time first (the FMI cross-check layout)")
-    try:
-        data = np.array([[float(x) for x in row] for row in rows[1:]])
-    except ValueError as exc:
-        raise PlotError(f"{csv_path}: not a numeric CSV ({exc})") from None
-    return {name: data[:, i] for i, name in enumerate(header)}
-
-
-def _signals_file(result: Path) -> Path:
-    if result.is_file():
-        return result
-    if not result.exists():
-        raise PlotError(f"{result}: no such file or folder")
-    for name in ("signals.csv", "signals.incomplete.csv"):
-        if (result / name).is_file():
-            return result / name
-    raise PlotError(f"{result}: no signals.csv (nor signals.incomplete.csv) in this folder")
-
-
 def plot_result(result, png: Optional[Path] = None, signals: Optional[Sequence[str]] = None) -> Path:
     """Plot a result folder (or a signals CSV) into ``png`` (default: plot.png beside it)."""
     import matplotlib
@@ -66,20 +33,20 @@ def plot_result(result, png: Optional[Path] = None, signals: Optional[Sequence[s
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    result = Path(result)
-    csv_path = _signals_file(result)
-    data = read_signals(csv_path)
-    t = data["time"]
+    stored = read_result(Path(result))
+    csv_path = stored.signals_file
+    data = stored.signals
+    t = stored.time
     if signals:
         missing = [s for s in signals if s not in data]
         if missing:
-            raise PlotError(f"{csv_path}: no signal {', '.join(missing)}; signals are {', '.join(n for n in data if n != 'time')}")
+            raise PlotError(f"{csv_path}: no signal {', '.join(missing)}; signals are {', '.join(data)}")
         panels: List = [(s, "", (s,)) for s in signals]
     else:
         panels = [(title, unit, tuple(s for s in names if s in data)) for title, unit, names in DEFAULT_PANELS]
         panels = [p for p in panels if p[2]]
         if not panels:
-            panels = [(n, "", (n,)) for n in list(data)[1:6]]
+            panels = [(n, "", (n,)) for n in list(data)[:5]]
     fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.2 * len(panels)), sharex=True, squeeze=False)
     for ax, (title, unit, names) in zip(axes[:, 0], panels):
         for name in names:
@@ -90,7 +57,7 @@ def plot_result(result, png: Optional[Path] = None, signals: Optional[Sequence[s
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="best")
     axes[-1, 0].set_xlabel("time (s)")
-    fig.suptitle(("INCOMPLETE RUN: " if "incomplete" in csv_path.name else "") + str(csv_path.parent.name), fontsize=11)
+    fig.suptitle(("INCOMPLETE RUN: " if not stored.ok else "") + str(csv_path.parent.name), fontsize=11)
     fig.tight_layout()
     png = Path(png) if png is not None else csv_path.parent / "plot.png"
     buffer = io.BytesIO()

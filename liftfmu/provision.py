@@ -14,7 +14,7 @@ import threading
 from pathlib import Path
 from typing import Dict, Iterable, List, Optional, Sequence
 
-from orchestrator.regress import ls_ref_files
+from orchestrator.formats.ls_ref import ls_ref_files
 
 from .build import DEFAULT_FMU_DIR, PACKAGE_DIR, PROJECT_DIR, BuildError, BuiltFmu, build_fmu
 from .catalog import FMUS, native_fmus, python_fmus

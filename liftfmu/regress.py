@@ -6,7 +6,7 @@
     liftfmu regress 'fmus/*' --set plant.m_patient=150
     liftfmu regress --update             # rewrite the references, print what changed
 
-Cases (see ``orchestrator/regress.py`` for the files and the two criteria):
+Cases (see ``orchestrator/references.py`` for the files, ``orchestrator/compare.py`` for the two criteria):
 
 - ``scenarios/<name>``: ``scenarios/<name>.toml`` run by the orchestrator; the reference
   holds :data:`SCENARIO_SIGNALS` every :data:`SCENARIO_REF_EVERY`-th recorded row
@@ -30,7 +30,9 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 from orchestrator import regress as rg
+from orchestrator.compare import table
 from orchestrator.errors import ConfigError, listing
+from orchestrator.references import stale_references
 
 from .build import DEFAULT_FMU_DIR
 from .catalog import python_fmus
@@ -143,7 +145,7 @@ def run(pattern=None, update: bool = False, overrides: Optional[List[str]] = Non
 
     outcomes = rg.check_cases(cases, names, ref_dir, overrides=values,
                               plot_dir=Path(plot_dir) if plot_dir else None, workers=workers)
-    print(rg.table(outcomes, failures_only=failures_only), file=out)
+    print(table(outcomes, failures_only=failures_only), file=out)
     n_checks = sum(len(o.checks) for o in outcomes)
     failed = [o for o in outcomes if not o.passed]
     bad_signals = sum(1 for o in outcomes for c in o.checks if not c.passed)
@@ -155,7 +157,7 @@ def run(pattern=None, update: bool = False, overrides: Optional[List[str]] = Non
     plots = [p for o in outcomes for p in o.plots]
     if plots:
         print(f"plots of the failing signals: {len(plots)} PNG file(s) in {Path(plot_dir)}/", file=out)
-    stale = rg.stale_references(ref_dir, [c.name for c in all_cases])
+    stale = stale_references(ref_dir, [c.name for c in all_cases])
     for s in stale:
         print(f"note: {s} holds a reference of no case (a removed scenario?)", file=out)
     suffix = f" with {' '.join(overrides)}" if overrides else ""

@@ -13,7 +13,7 @@ the container's own interface. (Older fmpy had ``fmpy.fmucontainer.create_fmu_co
 
 :func:`write_container` builds that configuration from plain data (components,
 connections, parameter values, which outputs to expose), the same data as
-:func:`orchestrator.ssp.write_ssp`, and fixes the configuration fmpy writes (see
+:func:`orchestrator.ssp.write.write_ssp`, and fixes the configuration fmpy writes (see
 :func:`_fix_connection_types`). The container FMU:
 
 - exposes each chosen component output as the output ``component.variable``;
@@ -39,7 +39,9 @@ import zipfile
 from pathlib import Path
 from typing import Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
-from .ssp import SspError, _check_value
+from .files import atomic_file
+from .ssp.layout import SspError, variable_info
+from .values import check_value, format_value
 
 CONFIG_NAME = "resources/container.json"
 
@@ -174,10 +176,9 @@ def write_container(
         if found[1].causality != "parameter":
             problems.append(f"parameters[{full!r}]: {full} is a {found[1].causality}, not a parameter")
             continue
-        problem = _check_value(full, value, found[1].type if found[1].type in ("Real", "Integer", "Boolean", "String")
-                               else "Integer")
+        problem = check_value(variable_info(found[1]), value)
         if problem:
-            problems.append(problem)
+            problems.append(f"parameters[{full!r}]: {problem}")
 
     if outputs is not None:
         for full in outputs:
@@ -207,7 +208,8 @@ def write_container(
             output_unknowns.append(Unknown(variable=mv))
         else:
             mv.initial = "exact" if causality == "parameter" else None
-            mv.start = _literal(start if start is not None else v.start, v.type)
+            value = start if start is not None else v.start
+            mv.start = None if value is None else format_value(value, v.type)
         variables.append(mv)
         mappings[mv] = [(comps[comp], v)]
 
@@ -251,24 +253,12 @@ def write_container(
     return path
 
 
-def _literal(value, type_: str) -> Optional[str]:
-    if value is None:
-        return None
-    if type_ == "Boolean":
-        return "true" if value in (True, "true", "1", 1) else "false"
-    if type_ == "Real":
-        return repr(float(value))
-    return str(value)
-
-
 def _rewrite_fixed(raw: Path, target: Path) -> None:
     """Copy fmpy's container zip to ``target`` (atomically), with its config's types fixed.
 
     Also leaves out anything fmpy's ``shutil.make_archive`` may have put in the zip
     from its own output (it archives ``unzipdir`` into ``unzipdir/Container.zip``).
     """
-    from .files import atomic_file
-
     with zipfile.ZipFile(raw) as zin, atomic_file(target) as f, zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED) as zout:
         names = [n for n in zin.namelist() if n not in ("Container.zip",) and not n.endswith("/")]
         if CONFIG_NAME not in names:

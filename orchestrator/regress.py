@@ -1,380 +1,42 @@
-"""Regression of co-simulation results against committed reference results.
+"""Regression of co-simulation results against committed reference results: the cases and their run.
 
 Generic: it knows cases, signals and files, nothing of what the FMUs model.
 
-Reference files (the FMI cross-check layout)
---------------------------------------------
-A case ``<group>/<Name>`` keeps its reference in ``<root>/<group>/<Name>/``:
-
-- ``<Name>_ref.csv``: the reference signals. Comma separated, ``\\n`` line ends, a header
-  of quoted names (``"time"`` first, then the signals, named as the result names them:
-  ``component.variable`` for a system, the modelDescription name for one FMU). The
-  time column is written with ``repr`` (the exact double of the communication point),
-  the values with 12 significant digits (``%.12g``: well below any tolerance used here,
-  and a third of the size of ``repr``).
-- ``<Name>_ref.opt``: ``StartTime, <s>``, ``StopTime, <s>``, ``StepSize, <s>``, ``RelTol, <1>``
-  (one per line, as ``fmpy.util.read_ref_opt_file`` reads them). StepSize is the
-  communication step; RelTol is also the relative tolerance of the tight comparison.
-- ``<Name>_in.csv`` (cases of one FMU driven by inputs): the input signals, same layout,
-  one row per communication point (step-wise inputs: see :func:`run_fmu`).
-- ``<Name>_par.ssv`` (cases of one FMU): the parameter values the case sets (SSP 1.0
-  ParameterSet), which the cross-check layout has no place for.
-
-Two criteria per signal
------------------------
-1. The FMI cross-check band (``fmpy.util.validate_result`` through
-   :func:`orchestrator.ssp.compare_results`): the fraction of result samples outside a
-   band around the reference (10 % of the signal's range, 20 samples wide); 0 passes.
-   It tolerates what differs between tools; it lets small drifts through. Both are
-   evaluated at the reference's resolution: the result is interpolated at the
-   reference's samples (a reference kept every 50 ms cannot show what a 10 ms result
-   does between two of its rows, and the band would call such detail an outlier).
-2. A tight tolerance at every reference sample (the result interpolated there):
-   ``|result - reference| <= atol + rtol * |reference|`` with rtol = RelTol of the .opt
-   (default :data:`DEFAULT_RTOL`) and ``atol = DEFAULT_ATOL_SCALE * max(range, peak)``
-   of the reference signal (an all-zero signal: ``DEFAULT_ATOL_SCALE``).
-
-A signal passes when both pass. A missing or unreadable reference file is an error
-(naming the file), never a pass.
+- A :class:`ScenarioCase` runs a whole system (a scenario file) in the orchestrator; a
+  :class:`FmuCase` runs one FMU alone in fmpy (:func:`run_fmu`), driven by inputs
+  recorded from a scenario case's run.
+- :func:`check_cases` runs cases and compares each with its reference
+  (:mod:`orchestrator.references` for the files, :mod:`orchestrator.compare` for the
+  two criteria: the FMI cross-check band and a tight tolerance);
+  :func:`update_cases` rewrites the references and says what changed.
+- :func:`parse_overrides`: ``--set COMPONENT.PARAM=VALUE`` checked against the FMUs.
 """
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import fnmatch
-import hashlib
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
-from xml.etree import ElementTree as ET
 
+import fmpy
 import numpy as np
 
-from .files import atomic_write
+from .compare import DEFAULT_RTOL, SignalCheck, compare, plot_check
 from .errors import ConfigError, listing, suggest
+from .formats.crosscheck import opt_text, read_csv, read_opt, structured, structured_csv_text
+from .formats.ssv import read_ssv, ssv_text
+from .master import simulate
+from .references import Change, Reference, ReferenceFileError, changes, file_names, read_reference, write_files
+from .references import VALUE_FORMAT
+from .system import fmu_info
 from .values import check_value, parse_literal
-
-DEFAULT_RTOL = 1e-6
-DEFAULT_ATOL_SCALE = 1e-9
-VALUE_FORMAT = ".12g"
-OPT_KEYS = ("StartTime", "StopTime", "StepSize", "RelTol")
-
-LS_REF_NAME = "org.fmi-standard.fmi-ls-ref"
-LS_REF_DIR = f"extra/{LS_REF_NAME}"
-LS_REF_VERSION = "1.0.0-alpha.1"
-LS_REF_DESCRIPTION = "Layered Standard providing information on related files included in an FMU."
-LS_NS = "http://fmi-standard.org/fmi-ls-manifest"
-SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-
-
-class ReferenceFileError(ConfigError):
-    """A reference file is missing or unreadable (``problems`` names each file and what is wrong)."""
-
 
 class OverrideError(ConfigError):
     """A ``COMPONENT.PARAM=VALUE`` override names an unknown component or parameter, or a bad value."""
 
 
-# --------------------------------------------------------------------------------------
-# files
-
-
-def file_names(stem: str) -> Dict[str, str]:
-    return {"ref": f"{stem}_ref.csv", "opt": f"{stem}_ref.opt", "in": f"{stem}_in.csv", "par": f"{stem}_par.ssv"}
-
-
-def csv_text(data: np.ndarray, columns: Optional[Sequence[str]] = None, rows: Optional[Sequence[int]] = None) -> str:
-    """A structured array ('time' first) as cross-check CSV text (see the module docstring)."""
-    names = list(columns) if columns is not None else [n for n in data.dtype.names if n != "time"]
-    sel = data if rows is None else data[np.asarray(rows, dtype=int)]
-    header = ",".join('"' + n.replace('"', '""') + '"' for n in ["time"] + names)
-    cols = [[repr(float(t)) for t in sel["time"]]]
-    for n in names:
-        cols.append([format(float(v), VALUE_FORMAT) for v in sel[n]])
-    return "\n".join([header] + [",".join(r) for r in zip(*cols)]) + "\n"
-
-
-def parse_csv(text: str, where: str) -> np.ndarray:
-    """Cross-check CSV text -> structured array; ReferenceFileError naming ``where`` and the line."""
-    problems: List[str] = []
-    lines = text.splitlines()
-    if not lines or not lines[0].strip():
-        raise ReferenceFileError([f"{where}: empty; must start with a header line of quoted names, \"time\" first"])
-    try:
-        header = next(csv.reader([lines[0]]))
-    except csv.Error as exc:
-        raise ReferenceFileError([f"{where}: line 1: not a CSV header: {exc}"]) from None
-    names = [h.strip() for h in header]
-    if not names or names[0] != "time":
-        raise ReferenceFileError([f"{where}: line 1: the first column is {names[0] if names else ''!r}; "
-                                  "must be \"time\""])
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ReferenceFileError([f"{where}: line 1: columns listed twice: {', '.join(dup)}"])
-    rows: List[List[float]] = []
-    for i, line in enumerate(lines[1:], start=2):
-        if not line.strip():
-            problems.append(f"{where}: line {i}: empty line")
-            continue
-        cells = line.split(",")
-        if len(cells) != len(names):
-            problems.append(f"{where}: line {i}: {len(cells)} values; the header has {len(names)} columns")
-            continue
-        try:
-            row = [float(c) for c in cells]
-        except ValueError:
-            bad = next(c for c in cells if not _is_float(c))
-            problems.append(f"{where}: line {i}: {bad!r} is not a number")
-            continue
-        if not all(math.isfinite(v) for v in row):
-            problems.append(f"{where}: line {i}: a value is not finite")
-            continue
-        rows.append(row)
-        if len(problems) >= 10:
-            break
-    if not problems and len(rows) < 2:
-        problems.append(f"{where}: {len(rows)} data row(s); at least 2 are needed")
-    if not problems:
-        t = np.array([r[0] for r in rows])
-        back = np.flatnonzero(np.diff(t) <= 0)
-        if back.size:
-            problems.append(f"{where}: line {back[0] + 3}: time {float(t[back[0] + 1])!r} does not increase")
-    if problems:
-        raise ReferenceFileError(problems)
-    out = np.zeros(len(rows), dtype=[(n, np.float64) for n in names])
-    arr = np.array(rows, dtype=np.float64)
-    for j, n in enumerate(names):
-        out[n] = arr[:, j]
-    return out
-
-
-def _is_float(text: str) -> bool:
-    try:
-        float(text)
-        return True
-    except ValueError:
-        return False
-
-
-def opt_text(start: float, stop: float, step: float, rel_tol: float) -> str:
-    return f"StartTime, {start!r}\nStopTime, {stop!r}\nStepSize, {step!r}\nRelTol, {rel_tol!r}\n"
-
-
-def parse_opt(text: str, where: str) -> Dict[str, float]:
-    """A cross-check .opt file -> {StartTime, StopTime, StepSize, RelTol}; ReferenceFileError when not valid."""
-    opts: Dict[str, float] = {}
-    problems: List[str] = []
-    for i, line in enumerate(text.splitlines(), start=1):
-        if not line.strip():
-            continue
-        parts = [p.strip() for p in line.split(",")]
-        if len(parts) != 2:
-            problems.append(f"{where}: line {i}: {line!r} is not 'Key, value'")
-            continue
-        try:
-            opts[parts[0]] = float(parts[1])
-        except ValueError:
-            problems.append(f"{where}: line {i}: {parts[1]!r} is not a number")
-    for key in OPT_KEYS:
-        if key not in opts and not any(f": line" in p and key in p for p in problems):
-            problems.append(f"{where}: {key} missing; must have the lines {', '.join(OPT_KEYS)}")
-    if not problems:
-        if not opts["StartTime"] < opts["StopTime"]:
-            problems.append(f"{where}: StartTime must be < StopTime")
-        if not 0 < opts["StepSize"] <= opts["StopTime"] - opts["StartTime"]:
-            problems.append(f"{where}: StepSize must be > 0 and <= StopTime - StartTime")
-        if not 0 < opts["RelTol"] < 1:
-            problems.append(f"{where}: RelTol must be in (0, 1)")
-    if problems:
-        raise ReferenceFileError(problems)
-    return opts
-
-
-def ssv_text(parameters: Mapping[str, Tuple[str, Any]], name: str) -> str:
-    """SSP 1.0 ParameterSet of {name: (type, value)} (type: Real, Integer, Boolean, String)."""
-    ET.register_namespace("ssv", SSV_NS)
-    ps = ET.Element(f"{{{SSV_NS}}}ParameterSet", {"version": "1.0", "name": name})
-    params = ET.SubElement(ps, f"{{{SSV_NS}}}Parameters")
-    for pname, (type_, value) in parameters.items():
-        p = ET.SubElement(params, f"{{{SSV_NS}}}Parameter", {"name": pname})
-        if type_ == "Real":
-            text = repr(float(value))
-        elif type_ == "Boolean":
-            text = "true" if value else "false"
-        else:
-            text = str(value)
-        ET.SubElement(p, f"{{{SSV_NS}}}{type_}", {"value": text})
-    ET.indent(ps, "  ")
-    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(ps, encoding="unicode") + "\n"
-
-
-def parse_ssv(text: str, where: str) -> Dict[str, Tuple[str, Any]]:
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise ReferenceFileError([f"{where}: not valid XML: {exc}"]) from None
-    if root.tag != f"{{{SSV_NS}}}ParameterSet":
-        raise ReferenceFileError([f"{where}: the root element is {root.tag!r}; must be an SSP 1.0 ssv:ParameterSet"])
-    out: Dict[str, Tuple[str, Any]] = {}
-    problems = []
-    for p in root.iter(f"{{{SSV_NS}}}Parameter"):
-        for child in p:
-            type_ = child.tag.split("}")[-1]
-            raw = child.get("value", "")
-            try:
-                value = {"Real": float, "Integer": int, "Boolean": lambda s: s.strip() in ("true", "1"),
-                         "String": str}[type_](raw)
-            except (KeyError, ValueError):
-                problems.append(f"{where}: parameter {p.get('name')!r}: {type_} {raw!r} is not supported")
-                continue
-            out[p.get("name")] = (type_, value)
-    if problems:
-        raise ReferenceFileError(problems)
-    return out
-
-
-@dataclass(frozen=True)
-class Reference:
-    """The committed reference of one case, as read (texts kept to report what an update changes)."""
-
-    folder: Path
-    stem: str
-    ref: np.ndarray
-    opt: Dict[str, float]
-    inputs: Optional[np.ndarray] = None
-    parameters: Optional[Dict[str, Tuple[str, Any]]] = None
-    texts: Mapping[str, str] = field(default_factory=dict, compare=False, repr=False)
-
-
-def read_reference(folder: Path, stem: str, with_inputs: bool = False) -> Reference:
-    """Read ``folder``'s reference files; every problem (a missing file, a bad line) is gathered."""
-    folder = Path(folder)
-    names = file_names(stem)
-    wanted = ["ref", "opt"] + (["in", "par"] if with_inputs else [])
-    problems: List[str] = []
-    texts: Dict[str, str] = {}
-    for kind in wanted:
-        path = folder / names[kind]
-        try:
-            texts[kind] = path.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            problems.append(f"{path}: missing (write the references with --update)")
-        except (OSError, UnicodeDecodeError) as exc:
-            problems.append(f"{path}: unreadable: {exc}")
-    parsed: Dict[str, Any] = {}
-    parsers = {"ref": parse_csv, "in": parse_csv, "opt": parse_opt, "par": parse_ssv}
-    for kind, text in texts.items():
-        try:
-            parsed[kind] = parsers[kind](text, str(folder / names[kind]))
-        except ReferenceFileError as exc:
-            problems.extend(exc.problems)
-    if problems:
-        raise ReferenceFileError(problems)
-    return Reference(folder, stem, parsed["ref"], parsed["opt"], parsed.get("in"), parsed.get("par"), texts)
-
-
-# --------------------------------------------------------------------------------------
-# comparison
-
-
-@dataclass(frozen=True)
-class SignalCheck:
-    case: str
-    signal: str
-    max_abs: float  # max |result - reference| at the reference's samples
-    max_rel: float  # max_abs / the reference's peak magnitude
-    outside_band: float  # fraction of result samples outside the cross-check band
-    outside_tol: int  # reference samples where the tight tolerance is exceeded
-    rtol: float
-    atol: float
-    problem: str = ""  # e.g. the signal is missing from the result
-
-    @property
-    def band_ok(self) -> bool:
-        return not self.problem and self.outside_band == 0
-
-    @property
-    def tight_ok(self) -> bool:
-        return not self.problem and self.outside_tol == 0
-
-    @property
-    def passed(self) -> bool:
-        return self.band_ok and self.tight_ok
-
-
-def _structured(time, columns: Mapping[str, np.ndarray]) -> np.ndarray:
-    out = np.zeros(len(time), dtype=[("time", np.float64)] + [(k, np.float64) for k in columns])
-    out["time"] = time
-    for k, v in columns.items():
-        out[k] = v
-    return out
-
-
-def compare(case: str, result: np.ndarray, reference: np.ndarray, rtol: float = DEFAULT_RTOL,
-            atol_scale: float = DEFAULT_ATOL_SCALE) -> List[SignalCheck]:
-    """Check every signal of ``reference`` in ``result`` (structured arrays, 'time' first)."""
-    from .ssp import compare_results  # the cross-check band, shared with the SSP engine comparisons
-
-    checks = []
-    t_ref = np.asarray(reference["time"], float)
-    t_res = np.asarray(result["time"], float)
-    for s in reference.dtype.names[1:]:
-        y_ref = np.asarray(reference[s], float)
-        scale = max(float(np.ptp(y_ref)), float(np.max(np.abs(y_ref)))) or 1.0
-        atol = atol_scale * scale
-        if s not in result.dtype.names:
-            checks.append(SignalCheck(case, s, math.inf, math.inf, 1.0, len(y_ref), rtol, atol,
-                                      "not in the result"))
-            continue
-        if t_res.size < 2 or t_res[-1] < t_ref[-1] - 1e-9 * max(1.0, abs(t_ref[-1])) or t_res[0] > t_ref[0] + 1e-9:
-            checks.append(SignalCheck(case, s, math.inf, math.inf, 1.0, len(y_ref), rtol, atol,
-                                      f"the result covers [{t_res[0]:g}, {t_res[-1]:g}] s, the reference "
-                                      f"[{t_ref[0]:g}, {t_ref[-1]:g}] s"))
-            continue
-        y_at = np.interp(t_ref, t_res, np.asarray(result[s], float))  # the result at the reference's samples
-        dev = np.abs(y_at - y_ref)
-        max_abs = float(np.max(dev))
-        peak = float(np.max(np.abs(y_ref)))
-        band = compare_results(_structured(t_ref, {s: y_at}), _structured(t_ref, {s: y_ref}), [s]).signals[0]
-        checks.append(SignalCheck(case, s, max_abs, max_abs / peak if peak > 0 else (0.0 if max_abs == 0 else math.inf),
-                                  float(band.rel_out), int(np.sum(dev > atol + rtol * np.abs(y_ref))), rtol, atol))
-    return checks
-
-
-def plot_check(path: Path, check: SignalCheck, result: np.ndarray, reference: np.ndarray) -> Path:
-    """PNG of the reference, its cross-check band, the result and its outliers (matplotlib Agg)."""
-    from fmpy.util import validate_signal
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    s = check.signal
-    t_ref = np.array(reference["time"], float)
-    y_ref = np.asarray(reference[s], float)
-    fig = Figure(figsize=(9, 4.5))
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
-    if s in result.dtype.names:
-        t = np.asarray(result["time"], float)
-        y = np.asarray(result[s], float)
-        t_band, y_min, y_max, out = validate_signal(t=t, y=y, t_ref=t_ref.copy(), y_ref=y_ref)
-        ax.fill_between(t_band, y_min, y_max, color="tab:blue", alpha=0.2, lw=0, label="cross-check band")
-        ax.plot(t_ref, y_ref, color="tab:blue", lw=1.0, label="reference")
-        ax.plot(t, y, color="tab:red", lw=0.8, ls="--", label="result")
-        if np.any(out):
-            ax.plot(t[out], y[out], "o", ms=2.5, color="tab:red", label="outside the band")
-    else:
-        ax.plot(t_ref, y_ref, color="tab:blue", lw=1.0, label="reference")
-    ax.set_title(f"{check.case}: {s}  (max |dev| {check.max_abs:.3g}, outside band {check.outside_band:.1%}, "
-                 f"{check.outside_tol} samples over tolerance)", fontsize=9)
-    ax.set_xlabel("time / s")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    return path
 
 
 # --------------------------------------------------------------------------------------
@@ -470,17 +132,15 @@ class ScenarioCase:
 
     def run(self, overrides=None, reference: Optional[Reference] = None) -> np.ndarray:
         """Every recorded signal of a run (structured array)."""
-        from .master import simulate
-
         result = simulate(self.scenario(overrides))
-        return _structured(result.time, {k: np.asarray(v, float) for k, v in result.signals.items()})
+        return structured(result.time, {k: np.asarray(v, float) for k, v in result.signals.items()})
 
     def files_from(self, full: np.ndarray, scenario) -> Dict[str, str]:
         signals = [s for s in self.signals if s in full.dtype.names]
         rows = range(0, len(full), self.ref_every)
         exp = scenario.experiment
         names = file_names(self.stem)
-        return {names["ref"]: csv_text(full, signals, rows),
+        return {names["ref"]: structured_csv_text(full, signals, rows, VALUE_FORMAT),
                 names["opt"]: opt_text(0.0, exp.stop_time, exp.step, self.rel_tol)}
 
 
@@ -508,8 +168,6 @@ class FmuCase:
     has_inputs = True
 
     def components(self) -> Dict[str, Any]:
-        from .system import fmu_info
-
         return {self.component: fmu_info(self.fmu)}
 
     def run(self, overrides=None, reference: Optional[Reference] = None) -> np.ndarray:
@@ -541,16 +199,17 @@ class FmuCase:
             else:
                 columns[v.name] = np.full(times.shape, float(v.start or 0.0))
         names = file_names(self.stem)
-        in_text = csv_text(_structured(times, columns))
+        in_text = structured_csv_text(structured(times, columns), value_format=VALUE_FORMAT)
         values = {**scenario.parameters.get(self.component, {}), **self.start_values}
         parameters = {k: (info.variables[k].type, val) for k, val in values.items()}
         opt = opt_text(0.0, exp.stop_time, self.step, self.rel_tol)
         # the reference comes from the inputs and parameters as written (and read back)
-        reference = Reference(Path("."), self.stem, np.zeros(0), parse_opt(opt, names["opt"]),
-                              parse_csv(in_text, names["in"]), parse_ssv(ssv_text(parameters, self.stem), names["par"]))
+        reference = Reference(Path("."), self.stem, np.zeros(0), read_opt(opt, names["opt"]),
+                              read_csv(in_text, names["in"]), read_ssv(ssv_text(parameters, self.stem), names["par"]))
         result = self.run(overrides, reference)
         return {names["in"]: in_text, names["par"]: ssv_text(parameters, self.stem),
-                names["ref"]: csv_text(result, self.signals, range(0, len(result), self.ref_every)),
+                names["ref"]: structured_csv_text(result, self.signals, range(0, len(result), self.ref_every),
+                                                  VALUE_FORMAT),
                 names["opt"]: opt}
 
 
@@ -568,14 +227,13 @@ def run_fmu(fmu, inputs: Optional[np.ndarray], parameters: Mapping[str, Tuple[st
     therefore step-wise: row k's value holds over [t_k, t_k + step). Nothing else
     varies: the same files give the same result, bit for bit.
     """
-    import fmpy
-
     start_values = {k: v for k, (_t, v) in parameters.items()}
     result = fmpy.simulate_fmu(str(fmu), fmi_type="CoSimulation", start_time=start, stop_time=stop,
                                step_size=step, output_interval=step, start_values=start_values,
                                input=inputs, output=list(outputs), apply_default_start_values=False,
                                validate=True)
     return result
+
 
 
 # --------------------------------------------------------------------------------------
@@ -660,13 +318,6 @@ def check_cases(factory, names: Sequence[str], ref_root: Path, overrides=None, p
     return [outcomes[n] for n in names]
 
 
-@dataclass
-class Change:
-    case: str
-    file: str
-    what: str  # "new", "unchanged", "changed"
-    details: List[str] = field(default_factory=list)
-
 
 def update_cases(factory, names: Sequence[str], ref_root: Path, workers: int = 1) -> List[Change]:
     """Rewrite the references of the named cases; return what changed, file by file.
@@ -704,123 +355,9 @@ def update_cases(factory, names: Sequence[str], ref_root: Path, workers: int = 1
     if failures:
         raise RuntimeError("no reference was written, because these runs failed:\n" +
                            "\n".join(f"  - {f}" for f in failures))
-    changes = []
+    found: List[Change] = []
     for n in names:
-        folder = Path(ref_root) / n
-        for fname, text in produced[n].items():
-            path = folder / fname
-            try:
-                old = path.read_text(encoding="utf-8")
-            except (OSError, UnicodeDecodeError):
-                old = None
-            if old == text:
-                changes.append(Change(n, fname, "unchanged"))
-                continue
-            changes.append(Change(n, fname, "new" if old is None else "changed",
-                                  [] if old is None else _describe(old, text, str(path))))
+        found += changes(n, Path(ref_root) / n, produced[n])
     for n in names:  # every run succeeded: write
-        for fname, text in produced[n].items():
-            path = Path(ref_root) / n / fname
-            try:
-                if path.read_bytes() == text.encode():
-                    continue
-            except OSError:
-                pass
-            atomic_write(path, text.encode("utf-8"))
-    return changes
-
-
-def _describe(old: str, new: str, where: str) -> List[str]:
-    """What differs between two versions of a reference file, signal by signal."""
-    if not where.endswith(".csv"):
-        a, b = set(old.splitlines()), set(new.splitlines())
-        return [f"- {line}" for line in sorted(a - b)] + [f"+ {line}" for line in sorted(b - a)]
-    try:
-        o, n = parse_csv(old, where + " (old)"), parse_csv(new, where)
-    except ReferenceFileError:
-        return ["the old file was unreadable; replaced"]
-    out = []
-    if len(o) != len(n) or not np.array_equal(o["time"], n["time"]):
-        out.append(f"time grid: {len(o)} rows [{o['time'][0]:g}, {o['time'][-1]:g}] s -> "
-                   f"{len(n)} rows [{n['time'][0]:g}, {n['time'][-1]:g}] s")
-    for s in n.dtype.names[1:]:
-        if s not in o.dtype.names:
-            out.append(f"{s}: new signal")
-            continue
-        dev = float(np.max(np.abs(np.interp(n["time"], o["time"], o[s]) - n[s])))
-        if dev > 0:
-            peak = float(np.max(np.abs(n[s]))) or 1.0
-            out.append(f"{s}: max |old - new| = {dev:.6g} ({dev / peak:.3g} of its peak)")
-    for s in o.dtype.names[1:]:
-        if s not in n.dtype.names:
-            out.append(f"{s}: removed")
-    return out
-
-
-def stale_references(ref_root: Path, names: Iterable[str]) -> List[Path]:
-    """Folders under ref_root holding a *_ref.csv that belongs to no case."""
-    known = {Path(ref_root) / n for n in names}
-    return sorted({p.parent for p in Path(ref_root).glob("*/*/*_ref.csv")} - known)
-
-
-# --------------------------------------------------------------------------------------
-# reporting
-
-
-def table(outcomes: Sequence[CaseOutcome], failures_only: bool = False) -> str:
-    rows = [("case", "signal", "max |dev|", "max rel", "outside band", "over tol", "result")]
-    for o in outcomes:
-        for e in o.errors:
-            rows.append((o.name, "-", "", "", "", "", "ERROR"))
-        if o.failure:
-            rows.append((o.name, "-", "", "", "", "", "FAIL (run failed)"))
-        for c in o.checks:
-            if failures_only and c.passed:
-                continue
-            verdict = "pass" if c.passed else ("FAIL: " + c.problem if c.problem else
-                                               "FAIL" + (" (band)" if not c.band_ok else "") +
-                                               (" (tol)" if not c.tight_ok else ""))
-            rows.append((o.name, c.signal, f"{c.max_abs:.3g}", f"{c.max_rel:.3g}", f"{c.outside_band:.1%}",
-                         f"{c.outside_tol}", verdict))
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    lines = ["  ".join(v.ljust(w) if i < 2 or i == 6 else v.rjust(w) for i, (v, w) in enumerate(zip(r, widths))).rstrip()
-             for r in rows]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(lines)
-
-
-def ls_ref_files(cases: Mapping[str, Mapping[str, bytes]], description: str = "") -> Dict[str, bytes]:
-    """The files of reference cases inside an FMU, in the FMI-LS-REF layout.
-
-    cases: case folder name -> {file name: content}. Returns archive path -> content:
-    ``extra/org.fmi-standard.fmi-ls-ref/<case>/<file>`` and the layered standard
-    manifest ``extra/org.fmi-standard.fmi-ls-ref/fmi-ls-manifest.xml`` (root
-    ``fmiReferences``, FMI-LS-REF 1.0.0-alpha.1), with one ``Related`` element per file:
-    its MIME type, role (``testcase`` for the inputs, ``result`` for the reference
-    results, ``experiment/validation`` for the .opt settings, ``parameter`` for the
-    SSV parameter set) and SHA-256 checksum.
-    """
-    roles = {"_in.csv": ("text/csv", "testcase", "inputs (step-wise, one row per communication point)"),
-             "_ref.csv": ("text/csv", "result", "reference results"),
-             "_ref.opt": ("text/plain", "experiment/validation",
-                          "FMI cross-check settings: StartTime, StopTime, StepSize (communication step), RelTol"),
-             "_par.ssv": ("application/x-ssp-parameter-set", "parameter", "parameter values of the case")}
-    ET.register_namespace("fmi-ls", LS_NS)
-    root = ET.Element("fmiReferences", {f"{{{LS_NS}}}fmi-ls-name": LS_REF_NAME,
-                                        f"{{{LS_NS}}}fmi-ls-version": LS_REF_VERSION,
-                                        f"{{{LS_NS}}}fmi-ls-description": LS_REF_DESCRIPTION})
-    out: Dict[str, bytes] = {}
-    for case in sorted(cases):
-        for fname in sorted(cases[case]):
-            content = cases[case][fname]
-            out[f"{LS_REF_DIR}/{case}/{fname}"] = content
-            mime, role, what = next((v for k, v in roles.items() if fname.endswith(k)),
-                                    ("application/octet-stream", "other", "file"))
-            ET.SubElement(root, "Related", {"type": mime, "source": f"{case}/{fname}", "role": role,
-                                            "description": f"{case}: {what}{description}",
-                                            "checksum": hashlib.sha256(content).hexdigest(),
-                                            "checksumType": "SHA-256"})
-    ET.indent(root, "  ")
-    out[f"{LS_REF_DIR}/fmi-ls-manifest.xml"] = (
-        '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n").encode()
-    return out
+        write_files(Path(ref_root) / n, produced[n])
+    return found

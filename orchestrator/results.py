@@ -10,7 +10,7 @@ in the same folder, then ``os.replace``):
   reads back to the same double), Integer and Boolean values as integers (Booleans 0/1).
   A repeated run writes a byte-identical file.
 - ``run.json``: status ("ok" | "failed"), the error (null or its fields), the scenario as
-  parsed data with its path, the sha256 of every FMU file, the versions of python, fmpy,
+  parsed data with its path, the kind of every signal (Real, Integer, Boolean), the sha256 of every FMU file, the versions of python, fmpy,
   numpy and the platform, the wall time, the real-time factor (simulated s per wall s),
   the number of base steps done and the FMU log messages (the first 1000).
 """
@@ -27,6 +27,7 @@ from typing import Any, Dict, List, Mapping, Optional, Tuple
 import numpy as np
 
 from .files import atomic_write
+from .formats import FormatError, crosscheck
 
 SIGNALS_FILE = "signals.csv"
 INCOMPLETE_FILE = "signals.incomplete.csv"
@@ -91,18 +92,7 @@ class Result:
 
 def csv_text(result: Result) -> str:
     """The signals in the FMI cross-check CSV layout (see the module docstring)."""
-    names = list(result.signals)
-    header = ",".join('"' + n.replace('"', '""') + '"' for n in ["time"] + names)
-    cols = [result.time.tolist()]
-    for n in names:
-        values = result.signals[n]
-        if result.kinds.get(n, "Real") == "Real":
-            cols.append(values.tolist())
-        else:
-            cols.append(values.astype(np.int64).tolist())
-    lines = [header]
-    lines.extend(",".join(map(repr, row)) for row in zip(*cols))
-    return "\n".join(lines) + "\n"
+    return crosscheck.csv_text(result.time, result.signals, result.kinds)
 
 
 def versions() -> Dict[str, str]:
@@ -130,6 +120,7 @@ def run_record(result: Result, signals_file: str) -> Dict[str, Any]:
         "real_time_factor": result.real_time_factor,
         "steps": result.steps,
         "rows": int(len(result.time)),
+        "kinds": {name: result.kinds.get(name, "Real") for name in result.signals},
         "logs": [r.as_dict() for r in result.logs[:MAX_LOGS_IN_RUN_FILE]],
         "logs_total": len(result.logs),
     }
@@ -153,3 +144,88 @@ def write_results(result: Result, out_dir) -> Dict[str, Path]:
     run_path = out / RUN_FILE
     atomic_write(run_path, json.dumps(run_record(result, name), indent=2, default=str) + "\n")
     return {"signals": signals_path, "run": run_path}
+
+
+class ResultFileError(FormatError):
+    """A result folder has no signals file, or its files do not read (exit 2)."""
+
+    kind = "result folder"
+
+
+@dataclass(frozen=True)
+class StoredResult:
+    """A run's results as :func:`read_result` reads them back from their folder.
+
+    time: the recorded communication points, s. signals: "component.variable" -> values
+    (float64). kinds: "component.variable" -> "Real" | "Integer" | "Boolean" (from
+    run.json; without it, a column written as integers only is "Integer"). status: "ok"
+    or "failed" (from run.json, else from the signals file's name). record: run.json as
+    parsed (None when the folder has none, e.g. signals written by another engine).
+    signals_file: the file read.
+    """
+
+    time: np.ndarray
+    signals: Mapping[str, np.ndarray]
+    kinds: Mapping[str, str]
+    status: str
+    record: Optional[Dict[str, Any]]
+    signals_file: Path
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+def _integer_columns(text: str, count: int) -> List[bool]:
+    """Which of ``count`` columns after time hold integer literals only (as the writer writes Integer and Boolean)."""
+    flags = [True] * count
+    for line in text.splitlines()[1:]:
+        cells = line.split(",")[1:]
+        for j, cell in enumerate(cells[:count]):
+            if flags[j] and not cell.strip().lstrip("-").isdigit():
+                flags[j] = False
+        if not any(flags):
+            break
+    return flags
+
+
+def read_result(folder) -> StoredResult:
+    """Read back what :func:`write_results` wrote into ``folder`` (or a signals CSV named directly).
+
+    ``signals.csv`` is read, else ``signals.incomplete.csv`` (the rows of a failed run);
+    its values may be non-finite (what a failing run recorded), and one row is enough.
+    Raises :class:`ResultFileError` naming the folder or file and what is wrong.
+    """
+    path = Path(folder)
+    if path.is_file():
+        signals_path, out = path, path.parent
+    elif not path.exists():
+        raise ResultFileError([f"{path}: no such file or folder"])
+    else:
+        out = path
+        signals_path = next((path / n for n in (SIGNALS_FILE, INCOMPLETE_FILE) if (path / n).is_file()), None)
+        if signals_path is None:
+            raise ResultFileError([f"{path}: no {SIGNALS_FILE} (nor {INCOMPLETE_FILE}) in this folder"])
+    try:
+        text = signals_path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ResultFileError([f"{signals_path}: unreadable: {exc}"]) from None
+    data = crosscheck.read_csv(text, str(signals_path), strict=False, error=ResultFileError)
+    names = list(data.dtype.names[1:])
+    record = None
+    run_path = out / RUN_FILE
+    if run_path.is_file() and signals_path.name in (SIGNALS_FILE, INCOMPLETE_FILE):
+        try:
+            record = json.loads(run_path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            raise ResultFileError([f"{run_path}: unreadable: {exc}"]) from None
+    if record is not None and isinstance(record.get("kinds"), dict):
+        kinds = {n: record["kinds"].get(n, "Real") for n in names}
+    else:
+        kinds = {n: "Integer" if whole else "Real" for n, whole in zip(names, _integer_columns(text, len(names)))}
+    if record is not None and record.get("status") in ("ok", "failed"):
+        status = record["status"]
+    else:
+        status = "failed" if signals_path.name == INCOMPLETE_FILE else "ok"
+    return StoredResult(time=np.array(data["time"]), signals={n: np.array(data[n]) for n in names}, kinds=kinds,
+                        status=status, record=record, signals_file=signals_path)

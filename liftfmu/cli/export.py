@@ -6,8 +6,9 @@ from pathlib import Path
 
 from orchestrator.errors import EXIT_OK, UsageError
 from orchestrator.files import atomic_write
+from orchestrator.formats.crosscheck import structured_csv_text
 
-from ..export import ENGINES, export_container, export_ssp, run_ssp, structured_csv
+from ..export import ENGINES, export_container, export_ssp, run_ssp
 from ..run import check_output_folder
 
 
@@ -34,7 +35,7 @@ def cmd_ssp_run(args) -> int:
     check_output_folder(out)
     rows = run_ssp(Path(args.package), engine=args.engine)
     target = out / "signals.csv"
-    atomic_write(target, structured_csv(rows))
+    atomic_write(target, structured_csv_text(rows))
     print(f"{args.package}: ran in {args.engine}, {len(rows)} rows; wrote {target}")
     return EXIT_OK
 

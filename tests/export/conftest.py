@@ -26,7 +26,7 @@ def components(export_fmu_dir):
 
 @pytest.fixture(scope="session")
 def lift_ssp(components, tmp_path_factory):
-    from orchestrator.ssp import write_ssp
+    from orchestrator.ssp.write import write_ssp
 
     path = tmp_path_factory.mktemp("ssp") / "lift.ssp"
     return write_ssp(path, components, CONNECTIONS, PARAMETERS, START_TIME, STOP_TIME, STEP_SIZE,
@@ -35,7 +35,7 @@ def lift_ssp(components, tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def fmpy_ssp_result(lift_ssp):
-    from orchestrator.ssp import simulate_ssp_fmpy
+    from orchestrator.engines.fmpy_ssp import simulate_ssp_fmpy
 
     return simulate_ssp_fmpy(lift_ssp)
 
@@ -43,7 +43,7 @@ def fmpy_ssp_result(lift_ssp):
 @pytest.fixture(scope="session")
 def ecos_result(lift_ssp):
     require_ecos()
-    from orchestrator.ssp import simulate_ssp_ecos
+    from orchestrator.engines.ecos import simulate_ssp_ecos
 
     return simulate_ssp_ecos(lift_ssp, variables=COMPARED)
 
@@ -51,6 +51,6 @@ def ecos_result(lift_ssp):
 @pytest.fixture(scope="session")
 def ecos_cli_result(lift_ssp, tmp_path_factory):
     require_ecos()
-    from orchestrator.ssp import simulate_ssp_ecos_cli
+    from orchestrator.engines.ecos import simulate_ssp_ecos_cli
 
     return simulate_ssp_ecos_cli(lift_ssp, workdir=tmp_path_factory.mktemp("ecos_cli"))

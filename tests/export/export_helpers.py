@@ -2,7 +2,7 @@
 
 The comparison is written against any reference result: a numpy structured array
 with a 'time' column and 'component.variable' columns (e.g. an orchestrator run's
-signals), passed to ``assert_agrees`` / ``orchestrator.ssp.compare_results``.
+signals), passed to ``assert_agrees`` / ``orchestrator.compare.compare_results``.
 """
 
 import sys
@@ -42,7 +42,7 @@ FMU_OF = {e.component: e.name for e in python_fmus()}  # component -> FMU, from 
 
 ECOS_MISSING = None
 try:  # the engine is a test requirement (ecospy and tbb on PyPI: pyproject.toml's test extra)
-    from orchestrator.ssp import import_ecospy
+    from orchestrator.engines.ecos import import_ecospy
 
     import_ecospy()
 except ImportError as e:
@@ -62,7 +62,7 @@ def require_ecos():
 
 def assert_agrees(result, reference, signals=COMPARED, max_abs=None, stop_time=STOP_TIME):
     """The cross-check band criterion on ``signals`` (and, if given, a bound on |deviation|)."""
-    from orchestrator.ssp import compare_results
+    from orchestrator.compare import compare_results
 
     comparison = compare_results(result, reference, signals, stop_time=stop_time)
     assert comparison.passed, f"outside the band:\n{comparison}"

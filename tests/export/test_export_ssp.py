@@ -13,7 +13,7 @@ pytestmark = pytest.mark.fmu
 
 
 def test_package_declares_connectors_with_their_types_and_parameters(lift_ssp):
-    from orchestrator.ssp import read_ssp_checked
+    from orchestrator.ssp.read import read_ssp_checked
 
     package = read_ssp_checked(lift_ssp)
     assert set(package.components) == {"operator", "controller", "plant", "sensor"}
@@ -36,7 +36,8 @@ def test_package_declares_connectors_with_their_types_and_parameters(lift_ssp):
 
 
 def test_write_ssp_reports_every_problem_at_once(components, tmp_path):
-    from orchestrator.ssp import SspError, write_ssp
+    from orchestrator.ssp.layout import SspError
+    from orchestrator.ssp.write import write_ssp
 
     bad_connections = CONNECTIONS + [
         ("plant", "x", "controller", "v"),          # controller.v already fed by plant.v
@@ -69,7 +70,8 @@ def test_fmpy_ssp_simulator_runs_the_package(fmpy_ssp_result):
 
 def test_parameters_reach_the_fmus_in_fmpy_and_ecos(components, tmp_path):
     """A Real and a String parameter of the package change the run, the same way in each engine."""
-    from orchestrator.ssp import simulate_ssp_fmpy, write_ssp
+    from orchestrator.engines.fmpy_ssp import simulate_ssp_fmpy
+    from orchestrator.ssp.write import write_ssp
 
     other = dict(PARAMETERS, **{"operator.F_step": 60.0, "controller.mode": "off"})
     a = write_ssp(tmp_path / "a.ssp", components, CONNECTIONS, PARAMETERS, 0.0, 3.0, STEP_SIZE)
@@ -79,7 +81,7 @@ def test_parameters_reach_the_fmus_in_fmpy_and_ecos(components, tmp_path):
     # a String parameter (mode) is applied: the motor pushes in "linear" mode, never in "off"
     assert np.max(np.abs(ra["controller.F_motor"])) > 1.0 and np.all(rb["controller.F_motor"] == 0.0)
     if ECOS_MISSING is None:
-        from orchestrator.ssp import simulate_ssp_ecos
+        from orchestrator.engines.ecos import simulate_ssp_ecos
 
         names = ["plant.x", "controller.F_motor"]
         for fmpy_result, package in ((ra, a), (rb, b)):
@@ -109,7 +111,8 @@ def test_ecos_cli_needs_libpython_preloaded(lift_ssp, tmp_path):
     """Without libpython in the process, the CLI dies loading a pythonfmu FMU; with it, it runs."""
     import os
 
-    from orchestrator.ssp import ecos_cli_command, host_environment
+    from orchestrator.engines.ecos import ecos_cli_command
+    from orchestrator.engines.host import host_environment
 
     cmd = ecos_cli_command(lift_ssp, 0.0, 0.01, STEP_SIZE)
     bare = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME")}
@@ -122,7 +125,7 @@ def test_ecos_cli_needs_libpython_preloaded(lift_ssp, tmp_path):
 
 def test_reference_results_can_be_compared(fmpy_ssp_result):
     """A reference is any structured array with 'time' and the signal columns (e.g. an orchestrator run)."""
-    from orchestrator.ssp import compare_results
+    from orchestrator.compare import compare_results
 
     reference = np.zeros(len(fmpy_ssp_result), dtype=[("time", float)] + [(s, float) for s in COMPARED])
     reference["time"] = fmpy_ssp_result["time"]
@@ -149,7 +152,8 @@ def _rezip(src, dst, drop=(), replace=None):
 
 
 def test_not_a_zip_is_reported(tmp_path):
-    from orchestrator.ssp import SspError, read_ssp_checked
+    from orchestrator.ssp.layout import SspError
+    from orchestrator.ssp.read import read_ssp_checked
 
     path = tmp_path / "broken.ssp"
     path.write_text("this is not an archive")
@@ -159,7 +163,8 @@ def test_not_a_zip_is_reported(tmp_path):
 
 
 def test_missing_ssd_is_reported(lift_ssp, tmp_path):
-    from orchestrator.ssp import SspError, read_ssp_checked
+    from orchestrator.ssp.layout import SspError
+    from orchestrator.ssp.read import read_ssp_checked
 
     path = _rezip(lift_ssp, tmp_path / "no_ssd.ssp", drop={"SystemStructure.ssd"})
     with pytest.raises(SspError) as info:
@@ -168,7 +173,8 @@ def test_missing_ssd_is_reported(lift_ssp, tmp_path):
 
 
 def test_ssd_invalid_against_the_schema_is_reported(lift_ssp, tmp_path):
-    from orchestrator.ssp import SspError, read_ssp_checked
+    from orchestrator.ssp.layout import SspError
+    from orchestrator.ssp.read import read_ssp_checked
 
     with zipfile.ZipFile(lift_ssp) as zf:
         ssd = zf.read("SystemStructure.ssd").decode()
@@ -186,7 +192,8 @@ def test_ssd_invalid_against_the_schema_is_reported(lift_ssp, tmp_path):
 
 
 def test_invalid_parameter_file_is_reported(lift_ssp, tmp_path):
-    from orchestrator.ssp import SspError, read_ssp_checked
+    from orchestrator.ssp.layout import SspError
+    from orchestrator.ssp.read import read_ssp_checked
 
     with zipfile.ZipFile(lift_ssp) as zf:
         ssv = zf.read("resources/parameters.ssv").decode()
@@ -199,7 +206,9 @@ def test_invalid_parameter_file_is_reported(lift_ssp, tmp_path):
 
 
 def test_component_whose_fmu_is_missing_is_reported(lift_ssp, tmp_path):
-    from orchestrator.ssp import SspError, read_ssp_checked, simulate_ssp_fmpy
+    from orchestrator.ssp.layout import SspError
+    from orchestrator.ssp.read import read_ssp_checked
+    from orchestrator.engines.fmpy_ssp import simulate_ssp_fmpy
 
     path = _rezip(lift_ssp, tmp_path / "nofmu.ssp", drop={"resources/Controller.fmu"})
     with pytest.raises(SspError) as info:

@@ -40,7 +40,8 @@ def _orchestrator_rows(scenario):
 @needs_ecos
 @pytest.mark.parametrize("scenario_path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
 def test_scenario_exported_to_ssp_runs_in_ecos_and_matches_the_orchestrator(scenario_path, tmp_path):
-    from orchestrator.ssp import compare_results, simulate_ssp_ecos
+    from orchestrator.compare import compare_results
+    from orchestrator.engines.ecos import simulate_ssp_ecos
 
     from liftfmu.export import export_ssp
     from liftfmu.run import load
@@ -67,9 +68,10 @@ def test_the_default_scenario_runs_in_the_ecos_command_line_program(tmp_path):
     done = subprocess.run([sys.executable, "-m", "liftfmu", "ssp-run", str(package), "--engine", "ecos-cli",
                            "--out", str(out)], capture_output=True, text=True)
     assert done.returncode == 0, done.stdout + done.stderr
-    from liftfmu.plot import read_signals
+    from orchestrator.results import read_result
 
-    cli = read_signals(out / "signals.csv")
+    stored = read_result(out / "signals.csv")
+    cli = {"time": stored.time, **stored.signals}
     from liftfmu.run import load
 
     reference = _orchestrator_rows(load(ROOT / "scenarios" / "default.toml"))
@@ -77,7 +79,7 @@ def test_the_default_scenario_runs_in_the_ecos_command_line_program(tmp_path):
     rows["time"] = cli["time"]
     for s in ("plant.x", "plant.v"):
         rows[s] = cli[s]
-    from orchestrator.ssp import compare_results
+    from orchestrator.compare import compare_results
 
     comparison = compare_results(rows, reference, ("plant.x", "plant.v"), stop_time=float(reference["time"][-1]))
     assert comparison.passed, str(comparison)
@@ -112,7 +114,7 @@ def test_a_malformed_ssp_and_one_missing_its_fmu_give_clear_errors(tmp_path):
 def test_the_closed_loop_as_one_container_fmu_validates_and_matches_the_orchestrator(stem, tmp_path):
     from fmpy import simulate_fmu
     from fmpy.validation import validate_fmu
-    from orchestrator.ssp import compare_results
+    from orchestrator.compare import compare_results
 
     from liftfmu.export import export_container
     from liftfmu.run import load
@@ -175,7 +177,8 @@ def test_the_controller_alone_in_ecos_reproduces_its_outputs_recorded_in_a_syste
 def test_the_ssp_export_can_carry_the_native_controller(tmp_path):
     import zipfile
 
-    from orchestrator.ssp import compare_results, simulate_ssp_ecos
+    from orchestrator.compare import compare_results
+    from orchestrator.engines.ecos import simulate_ssp_ecos
 
     from liftfmu.export import export_ssp
     from liftfmu.run import load

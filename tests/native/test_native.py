@@ -592,7 +592,7 @@ def test_a_c_host_runs_it_without_any_python(native_fmu, tmp_path, mode):
 
 def _ecos_cli():
     try:
-        from orchestrator.ssp import ecos_cli_path
+        from orchestrator.engines.ecos import ecos_cli_path
 
         return ecos_cli_path()
     except Exception:  # noqa: BLE001 - the engine or its helper is not there

@@ -62,7 +62,8 @@ def test_a_scenario_chooses_the_native_controller(tmp_path):
 def test_native_controller_matches_on_the_controller_fmu_regression_case(fmu_dir):
     """The FMU-alone regression case (tests/references/fmus/Controller): its recorded inputs
     and parameters, run through fmpy with each implementation."""
-    from orchestrator.regress import read_reference, run_fmu
+    from orchestrator.references import read_reference
+    from orchestrator.regress import run_fmu
 
     folder = ROOT / "tests" / "references" / "fmus" / "Controller"
     ref = read_reference(folder, "Controller", with_inputs=True)

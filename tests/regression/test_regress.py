@@ -135,7 +135,8 @@ def test_two_runs_of_a_scenario_write_byte_identical_csv(tmp_path):
 
 @pytest.mark.parametrize("name", FMU_NAMES)
 def test_an_fmu_case_reproduces_its_reference_file_byte_for_byte(name):
-    from orchestrator.regress import csv_text, read_reference
+    from orchestrator.formats.crosscheck import structured_csv_text
+    from orchestrator.references import VALUE_FORMAT, read_reference
 
     from liftfmu.regress import cases
 
@@ -143,7 +144,8 @@ def test_an_fmu_case_reproduces_its_reference_file_byte_for_byte(name):
     ref = read_reference(REFERENCES / case.name, name, with_inputs=True)
     first, second = case.run(None, ref), case.run(None, ref)
     assert first.tobytes() == second.tobytes()
-    assert csv_text(first, case.signals, range(0, len(first), case.ref_every)) == ref.texts["ref"]
+    assert structured_csv_text(first, case.signals, range(0, len(first), case.ref_every),
+                               VALUE_FORMAT) == ref.texts["ref"]
 
 
 def test_update_reports_what_it_changes_and_restores_the_reference(tmp_path):
@@ -201,7 +203,8 @@ def test_corrupt_or_missing_reference_files_are_errors_naming_them(tmp_path):
 
 
 def test_reference_file_readers_name_the_line():
-    from orchestrator.regress import ReferenceFileError, parse_csv, parse_opt
+    from orchestrator.formats import FormatError as ReferenceFileError
+    from orchestrator.formats.crosscheck import read_csv as parse_csv, read_opt as parse_opt
 
     good = parse_csv('"time","y"\n0.0,1\n0.5,2\n', "r.csv")
     assert good.dtype.names == ("time", "y") and good["y"].tolist() == [1.0, 2.0]
