@@ -47,7 +47,7 @@ def write_ssp(
     parameters: "component.variable" -> value (float, int, bool or str, by the
         variable's type) of parameters (or inputs' start values) set before
         initialisation; written to ``resources/parameters.ssv`` and inline per
-        component (see the module docstring).
+        component (see :mod:`orchestrator.ssp`).
     start_time, stop_time: s, the DefaultExperiment.
     step_size: s, the communication step; with ``algorithm`` ("jacobi" or
         "gauss-seidel") it goes into an annotation of the DefaultExperiment (SSP 1.0
