@@ -15,7 +15,6 @@ scenario with events is refused with a message saying so.
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 from typing import Dict, List, Tuple
 

@@ -14,7 +14,6 @@ Generic: it knows cases, signals and files, nothing of what the FMUs model.
 
 from __future__ import annotations
 
-import dataclasses
 import fnmatch
 from dataclasses import dataclass, field
 from pathlib import Path
