@@ -34,13 +34,37 @@ def import_ecospy():
     return ecospy
 
 
-def ecos_cli_path() -> Path:
+@contextlib.contextmanager
+def scratch_folder():
+    """A private folder for what Ecos writes on its own, removed afterwards.
+
+    Ecos unpacks every package (``ecos_ssp_*``) and FMU (``ecos_<Model>_*``) it loads into
+    folders of its own under the temporary directory and never removes them. It finds
+    that directory through TMPDIR, so while the block runs TMPDIR names this folder (for
+    the in-process binding, in this process's environment: one Ecos run at a time; the
+    CLI gets it in its own environment), and the folder goes when the block ends.
+    """
+    folder = tempfile.mkdtemp(prefix="ecos-scratch-")
+    previous = os.environ.get("TMPDIR")
+    os.environ["TMPDIR"] = folder
+    try:
+        yield Path(folder)
+    finally:
+        if previous is None:
+            os.environ.pop("TMPDIR", None)
+        else:
+            os.environ["TMPDIR"] = previous
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def ecos_cli_path(copy_dir: Optional[Path] = None) -> Path:
     """The ``ecos`` command-line program shipped in the ecospy wheel, made executable.
 
     ecospy 0.7.2 ships it as ``ecospy/binaries/ecos`` (and a copy under
     ``<prefix>/Scripts``, which is not on PATH) without the executable bit; it is set
-    here, or, where the file cannot be changed, the program is copied to a private
-    temporary folder. Needs libtbb.so.12 (Debian: ``apt-get install libtbb12``).
+    here, or, where the file cannot be changed, the program is copied into ``copy_dir``
+    (the caller's scratch folder, which it removes; without one that is an EngineError).
+    Needs libtbb.so.12 (Debian: ``apt-get install libtbb12``).
     """
     try:
         import_ecospy()  # checks libecosc.so loads, i.e. libtbb is there
@@ -57,8 +81,10 @@ def ecos_cli_path() -> Path:
     try:
         exe.chmod(exe.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
         return exe
-    except OSError:
-        copy = Path(tempfile.mkdtemp(prefix="ecos-cli-")) / "ecos"
+    except OSError as e:
+        if copy_dir is None:
+            raise EngineError(f"{exe} is not executable and cannot be made so ({e}); give a folder to copy it to") from e
+        copy = Path(copy_dir) / "ecos"
         shutil.copy2(exe, copy)
         copy.chmod(0o755)
         return copy
@@ -113,7 +139,7 @@ def simulate_ssp_ecos(path, start_time: Optional[float] = None, stop_time: Optio
                      if t in ("Real", "Integer", "Boolean")]
     types = {f"{c}.{v}": t for c, conns in package.connectors.items() for v, (_, t) in conns.items()}
     variables = list(variables)
-    with EcosSimulation(step_size=h, ssp_path=str(path)) as sim:
+    with scratch_folder(), EcosSimulation(step_size=h, ssp_path=str(path)) as sim:
         read = {"Real": sim.get_real, "Integer": sim.get_integer, "Boolean": sim.get_bool}
         getters = [(read.get(types.get(name, "Real"), sim.get_real), name.replace(".", "::", 1))
                    for name in variables]
@@ -137,9 +163,10 @@ def simulate_ssp_ecos(path, start_time: Optional[float] = None, stop_time: Optio
 
 def ecos_cli_command(path, start_time: float, stop_time: float, step_size: float,
                      parameter_set: Optional[str] = PARAMETER_SET_NAME, csv_config=None,
-                     parallel: bool = True) -> List[str]:
-    """The ``ecos simulate`` command line for an SSP package (run it with :func:`host_environment`)."""
-    cmd = [str(ecos_cli_path()), "simulate", "--path", str(Path(path).resolve()),
+                     parallel: bool = True, program: Optional[Path] = None) -> List[str]:
+    """The ``ecos simulate`` command line for an SSP package (run it with :func:`host_environment`,
+    TMPDIR set to a folder that is removed afterwards: see :func:`scratch_folder`)."""
+    cmd = [str(program or ecos_cli_path()), "simulate", "--path", str(Path(path).resolve()),
            "--startTime", repr(float(start_time)), "--stopTime", repr(float(stop_time)),
            "--stepSize", repr(float(step_size)), "--logLevel", "warn"]
     if parameter_set:
@@ -169,16 +196,15 @@ def simulate_ssp_ecos_cli(path, start_time: Optional[float] = None, stop_time: O
         # divide by zero and the CLI dies with SIGFPE
         raise SspError([f"{Path(path).name}: the ecos CLI needs at least 10 steps; {n} asked "
                         f"({stop - start!r} s at {h!r} s)"])
-    with contextlib.ExitStack() as stack:
-        if workdir is None:
-            workdir = stack.enter_context(tempfile.TemporaryDirectory(prefix="ecos-cli-"))
-        workdir = Path(workdir)
+    with scratch_folder() as scratch:
+        workdir = Path(workdir) if workdir is not None else scratch / "run"
         workdir.mkdir(parents=True, exist_ok=True)
         cmd = ecos_cli_command(path, start, start + (n + 0.5) * h, h,
                                parameter_set=PARAMETER_SET_NAME if package.parameters else None,
-                               parallel=parallel)
-        proc = subprocess.run(cmd, cwd=workdir, env=host_environment(), capture_output=True, text=True,
-                              timeout=timeout)
+                               parallel=parallel, program=ecos_cli_path(copy_dir=scratch))
+        env = host_environment()
+        env["TMPDIR"] = str(scratch)
+        proc = subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True, timeout=timeout)
         if proc.returncode != 0:
             raise EngineError(f"ecos exited with {proc.returncode} ({_signal_name(proc.returncode)}) "
                                f"running {Path(path).name}:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
