@@ -1,6 +1,15 @@
-"""Shared fixtures: the FMUs are built once per test session, into a temporary folder."""
+"""Shared fixtures: the FMUs are built once per test session, into a temporary folder.
 
+The temporary directory of the session (and of every process it starts) is a folder of
+its own, ``<system temp>/liftfmu-tests-<uid>/``: pytest's base folder lives there, and at
+the end of the session nothing else may. Whatever a test or a command left there (an
+extracted FMU, an engine's scratch folder) is listed and fails the session.
+"""
+
+import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -8,6 +17,30 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+
+SESSION_TMP = Path(tempfile.gettempdir()) / f"liftfmu-tests-{os.getuid()}"
+PYTEST_BASE = "pytest-of-"
+
+
+def _remove_leftovers() -> None:
+    for entry in SESSION_TMP.iterdir():
+        if not entry.name.startswith(PYTEST_BASE):
+            shutil.rmtree(entry, ignore_errors=True) if entry.is_dir() else entry.unlink()
+
+
+def _private_temporary_directory() -> None:
+    SESSION_TMP.mkdir(exist_ok=True)
+    _remove_leftovers()  # what an earlier, interrupted session left
+    os.environ["TMPDIR"] = str(SESSION_TMP)
+    tempfile.tempdir = None  # tempfile reads TMPDIR again
+
+
+_private_temporary_directory()
+
+
+def leftovers():
+    """What is in the session's temporary directory besides pytest's base folder."""
+    return sorted(p.name for p in SESSION_TMP.iterdir() if not p.name.startswith(PYTEST_BASE))
 
 
 @pytest.fixture(scope="session")
@@ -25,6 +58,18 @@ def fmu_dir(tmp_path_factory):
 
 
 def pytest_sessionfinish(session, exitstatus):
+    driver = sys.modules.get("tests.integration.fmi_driver")
+    if driver is not None:  # the FMUs the integration tests extracted and could not free
+        driver.remove_extracted()
+    left = leftovers()
+    if left and not hasattr(session.config, "workerinput"):
+        reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+        text = f"the session left {len(left)} entries in its temporary directory {SESSION_TMP}: " + ", ".join(left[:20])
+        if reporter is not None:
+            reporter.write_line(f"FAILED (leftovers): {text}", red=True)
+        if exitstatus == 0:
+            exitstatus = session.exitstatus = 1
+        _remove_leftovers()  # reported: the temporary directory is left as it was
     session.config._liftfmu_exit_status = int(exitstatus)
 
 
@@ -32,9 +77,6 @@ def pytest_sessionfinish(session, exitstatus):
 def pytest_unconfigure(config):
     """Leave without the interpreter's finalization once FMUs were loaded (see
     liftfmu.cli.exit_without_finalization): the report is printed, the status is pytest's."""
-    driver = sys.modules.get("tests.integration.fmi_driver")
-    if driver is not None:  # the FMUs the integration tests extracted and could not free
-        driver.remove_extracted()
     status = getattr(config, "_liftfmu_exit_status", None)
     if status is not None:
         from liftfmu.slaves.pythonfmu_compat import exit_without_finalization
