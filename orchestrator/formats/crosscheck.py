@@ -98,7 +98,7 @@ def read_csv(text: str, where: str, strict: bool = True, error: Type[FormatError
         raise error([f"{where}: line 1: not a CSV header: {exc}"]) from None
     names = [h.strip() for h in header]
     if not names or names[0] != "time":
-        raise error([f"{where}: line 1: the first column is {names[0] if names else ''!r}; must be \"time\""])
+        raise error([f"{where}: line 1: the first column is {names[0] if names else ''!r}; must be 'time'"])
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise error([f"{where}: line 1: columns listed twice: {', '.join(dup)}"])

@@ -106,21 +106,41 @@ def test_ecos_cli_agrees_with_fmpy(ecos_cli_result, fmpy_ssp_result):
     print(comparison)
 
 
-@needs_ecos
-def test_ecos_cli_needs_libpython_preloaded(lift_ssp, tmp_path):
-    """Without libpython in the process, the CLI dies loading a pythonfmu FMU; with it, it runs."""
+def _cli_environment(tmp_path, preload: bool):
+    """The CLI's environment: with or without libpython preloaded; Ecos's scratch folders in tmp_path."""
     import os
 
-    from orchestrator.engines.ecos import ecos_cli_command
     from orchestrator.engines.host import host_environment
 
-    cmd = ecos_cli_command(lift_ssp, 0.0, 0.01, STEP_SIZE)
     bare = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME")}
-    crashed = subprocess.run(cmd, cwd=tmp_path, env=bare, capture_output=True, timeout=120)
-    assert crashed.returncode != 0
-    ok = subprocess.run(cmd, cwd=tmp_path, env=host_environment(bare), capture_output=True, text=True, timeout=120)
+    env = host_environment(bare) if preload else bare
+    (tmp_path / "scratch").mkdir(exist_ok=True)
+    return {**env, "TMPDIR": str(tmp_path / "scratch")}
+
+
+@needs_ecos
+def test_ecos_cli_runs_a_pythonfmu_fmu_with_libpython_preloaded(lift_ssp, tmp_path):
+    from orchestrator.engines.ecos import ecos_cli_command
+
+    cmd = ecos_cli_command(lift_ssp, 0.0, 0.01, STEP_SIZE)
+    ok = subprocess.run(cmd, cwd=tmp_path, env=_cli_environment(tmp_path, True), capture_output=True, text=True,
+                        timeout=120)
     assert ok.returncode == 0, ok.stdout + ok.stderr
     assert (tmp_path / "lift.csv").is_file()
+
+
+@needs_ecos
+@pytest.mark.xfail(reason="expected to fail where Python is built with a shared libpython that its executable "
+                          "does not link statically (the usual builds, this machine's): a pythonfmu FMU embeds "
+                          "CPython without linking libpython, so a non-Python host crashes loading it unless "
+                          "libpython is preloaded (docs/export.md). A Python built otherwise may pass.",
+                   strict=False)
+def test_ecos_cli_runs_a_pythonfmu_fmu_without_libpython_preloaded(lift_ssp, tmp_path):
+    from orchestrator.engines.ecos import ecos_cli_command
+
+    cmd = ecos_cli_command(lift_ssp, 0.0, 0.01, STEP_SIZE)
+    bare = subprocess.run(cmd, cwd=tmp_path, env=_cli_environment(tmp_path, False), capture_output=True, timeout=120)
+    assert bare.returncode == 0
 
 
 def test_reference_results_can_be_compared(fmpy_ssp_result):

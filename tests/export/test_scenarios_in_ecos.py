@@ -159,7 +159,9 @@ def test_the_controller_alone_in_ecos_reproduces_its_outputs_recorded_in_a_syste
     structure.add_model("controller", fmu)
     structure.add_parameter_set("parameters", {"controller::mode": mode})
     outputs = {name: np.zeros(len(run.time) - 1) for name in recorded[2:]}
-    with EcosSimulation(step_size=h, structure=structure) as sim:
+    from orchestrator.engines.ecos import scratch_folder
+
+    with scratch_folder(), EcosSimulation(step_size=h, structure=structure) as sim:  # Ecos's unpacked FMU goes
         sim.init(parameter_set="parameters")
         for k in range(1, len(run.time)):  # row k: the inputs used during the step that ended there
             sim.set_real("controller::F_user", float(run.signals["controller.F_user"][k]))
