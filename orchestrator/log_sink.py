@@ -1,0 +1,82 @@
+"""The log sink of a run: collects the FMUs' log messages (a context manager, used with
+``with``), and keeps per instance the message a RunError shows as the last log line."""
+
+from __future__ import annotations
+
+import ctypes
+from typing import Callable, Dict, List, Optional
+
+import fmpy
+from fmpy import fmi2
+
+from .results import LogRecord
+
+
+class LogSink:
+    """Collects the FMUs' log messages of one run.
+
+    fmpy's native logger proxy (which formats the variadic message) keeps ONE global
+    Python logger for the whole process: every callbacks struct passed through
+    ``addLoggerProxy`` redirects it. So the orchestrator installs one permanent logger
+    (never garbage-collected) that routes each message by the callbacks'
+    componentEnvironment to the sink of its run, and prints messages of other fmpy users
+    as fmpy would.
+    """
+
+    def __init__(self, is_generic: Optional[Callable[[str], bool]] = None):
+        self.is_generic = is_generic
+        self.records: List[LogRecord] = []
+        self.last: Dict[str, str] = {}  # per instance: the most telling message (see add)
+        self._last_status: Dict[str, int] = {}
+        self.token = next(_tokens)
+        cb = fmi2.fmi2CallbackFunctions()
+        cb.logger = _LOGGER
+        cb.allocateMemory = _ALLOCATE
+        cb.freeMemory = _FREE
+        cb.componentEnvironment = self.token
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(cb))
+        except Exception:  # no native proxy on this platform: messages arrive unformatted
+            pass
+        self.callbacks = cb
+
+    def __enter__(self) -> "LogSink":
+        _sinks[self.token] = self
+        return self
+
+    def __exit__(self, *exc) -> None:
+        _sinks.pop(self.token, None)
+
+    def add(self, instance: str, status: int, category: str, message: str) -> None:
+        """Record a message; ``last`` keeps, per instance, the most telling message: a message
+        the classifier calls generic (a wrapper line that an FMU framework logs after the
+        FMU's own error) does not replace an error or fatal message before it."""
+        self.records.append(LogRecord(instance, status, category, message))
+        previous = self._last_status.get(instance, -1)
+        generic = self.is_generic is not None and self.is_generic(message)
+        if not (generic and previous >= 3 and instance in self.last):
+            self.last[instance] = message
+            self._last_status[instance] = status
+
+
+_sinks: Dict[int, LogSink] = {}
+_tokens = iter(range(1, 1 << 62))
+
+
+def _dispatch(env, instance, status, category, message):
+    try:
+        sink = _sinks.get(env) if env else None
+        if sink is None:
+            fmi2.printLogMessage(env, instance, status, category, message or b"")
+            return
+        sink.add(instance.decode("utf-8", "replace") if instance else "", int(status),
+                 category.decode("utf-8", "replace") if category else "",
+                 message.decode("utf-8", "replace") if message else "")
+    except Exception:  # never let an exception cross the C boundary
+        pass
+
+
+_LOGGER = fmi2.fmi2CallbackLoggerTYPE(_dispatch)  # module-level: lives as long as the process
+_ALLOCATE = fmi2.fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+_FREE = fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.free)
