@@ -5,9 +5,22 @@
 2. The same model code, wired the same way (Gauss-Seidel order, the sensor at its own
    rate), stepped in-process by a plain loop: no FMI, no pythonfmu, no ctypes.
 3. When the native controller is built: the time per doStep of each controller FMU.
+4. Where a base step's time goes, measured this way:
+   - the FMUs' calls: an instrumented run of the same co-simulation
+     (``orchestrator.call_timer``) times every fmi2Set*/fmi2DoStep/fmi2Get* call the
+     master makes, one by one with ``time.perf_counter``, the timer's own cost
+     subtracted; a call's time includes ctypes' call into the FMU's library and back
+     (and, for these pythonfmu FMUs, the Python slave code behind it);
+   - the master's own cost: the wall time of the stepping loop of an UNinstrumented run
+     (base step 0 to the stop time, no setup nor teardown) per base step, minus the
+     FMUs' call time per base step of the instrumented run. It is everything else the
+     loop does: its Python work, copying and biasing inputs, the non-finite checks,
+     events, recorded rows and observers.
+   Each figure is the best of ``repeat`` runs (the instrumented runs interleaved with
+   the others).
 
-Prints wall times, the real-time factor and the FMI overhead ratio (co-simulation wall
-time / in-process wall time). It measures; it checks nothing.
+Prints wall times, the real-time factor, the FMI overhead ratio (co-simulation wall
+time / in-process wall time) and the breakdown. It measures; it checks nothing.
 """
 
 from __future__ import annotations
@@ -15,7 +28,11 @@ from __future__ import annotations
 import dataclasses
 import time
 from pathlib import Path
-from typing import Dict
+from typing import Dict, Tuple
+
+from orchestrator import fmu_info
+from orchestrator.call_timer import CallTimer
+from orchestrator.master import Execution
 
 from .build import DEFAULT_FMU_DIR
 from .run import DEFAULT_SCENARIO, MODELS, ensure_fmus, load
@@ -28,8 +45,6 @@ def _with_stop_time(scenario, stop_time):
 
 def in_process(scenario) -> float:
     """Step the models of the scenario's system directly; return the wall time (s)."""
-    from orchestrator import fmu_info
-
     system = scenario.system
     order = [c for name in system.order for c in system.components if c.name == name]
     comps = []
@@ -57,12 +72,25 @@ def in_process(scenario) -> float:
     return time.perf_counter() - t0
 
 
-def co_simulation(scenario) -> float:
-    from orchestrator import simulate
-
+def co_simulation(scenario) -> Tuple[float, float]:
+    """The wall time of a run (setup and teardown included) and of its stepping loop alone (s)."""
     t0 = time.perf_counter()
-    simulate(scenario)
-    return time.perf_counter() - t0
+    execution = Execution(scenario)
+    result = execution.run()
+    wall = time.perf_counter() - t0
+    if result.error is not None:
+        raise result.error
+    return wall, execution.loop_wall_s
+
+
+def fmu_call_times(scenario) -> Dict[Tuple[str, str], float]:
+    """Microseconds per base step in each (component, FMI function) the loop calls, from
+    an instrumented run (see the module docstring)."""
+    timer = CallTimer()
+    result = Execution(scenario, observers=[timer], call_timer=timer).run()
+    if result.error is not None:
+        raise result.error
+    return timer.per_step_us(scenario.experiment.n_steps)
 
 
 def controller_do_step_times(fmu_dir: Path, steps: int = 20000) -> Dict[str, float]:
@@ -110,12 +138,15 @@ def run_bench(stop_time: float = 20.0, repeat: int = 3, scenario_path=DEFAULT_SC
     native = None
     if (DEFAULT_FMU_DIR / "ControllerNative.fmu").is_file():
         native = _with_native_controller(scenario)
-    fmi, bare, fmi_native = [], [], []
+    fmi, loops, bare, fmi_native, calls = [], [], [], [], []
     for _ in range(repeat):  # interleaved, so all see the same machine load
-        fmi.append(co_simulation(scenario))
+        wall, loop = co_simulation(scenario)
+        fmi.append(wall)
+        loops.append(loop)
         bare.append(in_process(scenario))
         if native is not None:
-            fmi_native.append(co_simulation(native))
+            fmi_native.append(co_simulation(native)[0])
+        calls.append(fmu_call_times(scenario))
     t_fmi, t_bare = min(fmi), min(bare)
     figures = {
         "simulated_s": stop_time,
@@ -142,4 +173,31 @@ def run_bench(stop_time: float = 20.0, repeat: int = 3, scenario_path=DEFAULT_SC
     for name, seconds in controller_do_step_times(DEFAULT_FMU_DIR).items():
         figures[f"{name}_do_step_us"] = seconds * 1e6
         print(f"  {name}.fmu: {seconds * 1e6:7.2f} us per doStep (setReal + doStep through fmpy's ctypes)")
+    figures.update(_breakdown(scenario.experiment.n_steps, min(loops), calls))
+    return figures
+
+
+def _breakdown(n_steps: int, loop_wall: float, calls) -> Dict[str, float]:
+    """Print and return where a base step's time goes (see the module docstring)."""
+    per_call = min(calls, key=lambda c: sum(c.values()))  # the instrumented run with the least FMU time
+    figures: Dict[str, float] = {}
+    per_component: Dict[str, Dict[str, float]] = {}
+    for (component, function), us in per_call.items():
+        per_component.setdefault(component, {})[function] = us
+        figures[f"{component}_{function}_us_per_step"] = us
+    loop_us = loop_wall / n_steps * 1e6
+    fmu_us = sum(per_call.values())
+    figures["loop_wall_us_per_step"] = loop_us
+    figures["fmu_calls_us_per_step"] = fmu_us
+    figures["master_own_us_per_step"] = loop_us - fmu_us
+    print("  where a base step's time goes (us per base step; FMU calls timed one by one in an instrumented")
+    print("  run, the timer's cost subtracted; each call includes ctypes' call into the library):")
+    for component, functions in per_component.items():
+        total = sum(functions.values())
+        figures[f"{component}_us_per_step"] = total
+        parts = ", ".join(f"{f.replace('fmi2', '')} {us:.2f}" for f, us in functions.items())
+        print(f"    {component:12s} {total:7.2f}  ({parts})")
+    print(f"    {'FMU calls':12s} {fmu_us:7.2f}")
+    print(f"    {'master':12s} {loop_us - fmu_us:7.2f}  (uninstrumented loop wall {loop_us:.2f} per base step, "
+          f"minus the FMU calls)")
     return figures
