@@ -5,19 +5,24 @@
 2. The same model code, wired the same way (Gauss-Seidel order, the sensor at its own
    rate), stepped in-process by a plain loop: no FMI, no pythonfmu, no ctypes.
 3. When the native controller is built: the time per doStep of each controller FMU.
-4. Where a base step's time goes, measured this way:
-   - the FMUs' calls: an instrumented run of the same co-simulation
-     (``orchestrator.call_timer``) times every fmi2Set*/fmi2DoStep/fmi2Get* call the
+4. Where a base step's time goes (``orchestrator.instrument``), in microseconds per
+   base step of the co-simulation's stepping loop (base step 0 to the stop time; no
+   setup, no teardown):
+   - each FMU's calls: a timed run times every fmi2Set*/fmi2DoStep/fmi2Get* call the
      master makes, one by one with ``time.perf_counter``, the timer's own cost
-     subtracted; a call's time includes ctypes' call into the FMU's library and back
-     (and, for these pythonfmu FMUs, the Python slave code behind it);
-   - the master's own cost: the wall time of the stepping loop of an UNinstrumented run
-     (base step 0 to the stop time, no setup nor teardown) per base step, minus the
-     FMUs' call time per base step of the instrumented run. It is everything else the
-     loop does: its Python work, copying and biasing inputs, the non-finite checks,
-     events, recorded rows and observers.
-   Each figure is the best of ``repeat`` runs (the instrumented runs interleaved with
-   the others).
+     subtracted. A call's time includes ctypes' call into the FMU's library and back
+     (and, for these pythonfmu FMUs, the Python slave code behind it).
+   - the master's own cost, two ways, both with no timer in the loop:
+     a. ``master_own_us_per_step``: the loop of an uninstrumented run per base step,
+        minus the FMUs' calls per base step of the timed run. It is everything the
+        loop does besides those calls: its Python work, copying and biasing inputs,
+        the non-finite checks, events, recorded rows, observers. A difference of two
+        measurements: on a loaded machine it is noisy (even negative).
+     b. ``master_noop_us_per_step``: the same loop with every FMI call made to a C
+        function that does nothing (compiled here with the native FMU's compiler;
+        skipped without one): what the master costs, ctypes' calls into the library
+        included (which the figures of the FMUs' calls also contain).
+   Each figure is the best of ``repeat`` runs, the runs of each kind interleaved.
 
 Prints wall times, the real-time factor, the FMI overhead ratio (co-simulation wall
 time / in-process wall time) and the breakdown. It measures; it checks nothing.
@@ -25,16 +30,23 @@ time / in-process wall time) and the breakdown. It measures; it checks nothing.
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
+import shutil
+import subprocess
+import tempfile
 import time
 from pathlib import Path
-from typing import Dict, Tuple
+from typing import Dict, Optional, Tuple
 
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
 from orchestrator import fmu_info
-from orchestrator.call_timer import CallTimer
+from orchestrator.instrument import NOOP_SOURCE, CallTimer, NoopCalls
 from orchestrator.master import Execution
 
 from .build import DEFAULT_FMU_DIR
+from .native import CFLAGS, COMPILER
 from .run import DEFAULT_SCENARIO, MODELS, ensure_fmus, load
 
 
@@ -72,10 +84,10 @@ def in_process(scenario) -> float:
     return time.perf_counter() - t0
 
 
-def co_simulation(scenario) -> Tuple[float, float]:
+def co_simulation(scenario, instrument=None, observers=()) -> Tuple[float, float]:
     """The wall time of a run (setup and teardown included) and of its stepping loop alone (s)."""
     t0 = time.perf_counter()
-    execution = Execution(scenario)
+    execution = Execution(scenario, observers=observers, instrument=instrument)
     result = execution.run()
     wall = time.perf_counter() - t0
     if result.error is not None:
@@ -85,21 +97,26 @@ def co_simulation(scenario) -> Tuple[float, float]:
 
 def fmu_call_times(scenario) -> Dict[Tuple[str, str], float]:
     """Microseconds per base step in each (component, FMI function) the loop calls, from
-    an instrumented run (see the module docstring)."""
+    a timed run (see the module docstring)."""
     timer = CallTimer()
-    result = Execution(scenario, observers=[timer], call_timer=timer).run()
-    if result.error is not None:
-        raise result.error
+    co_simulation(scenario, instrument=timer, observers=[timer])
     return timer.per_step_us(scenario.experiment.n_steps)
+
+
+def noop_library(folder: Path) -> Optional[Path]:
+    """A shared library with a C function that does nothing (``orchestrator.instrument``),
+    compiled into folder; None without the compiler."""
+    if shutil.which(COMPILER) is None:
+        return None
+    source, library = folder / "fmi_noop.c", folder / "fmi_noop.so"
+    source.write_text(NOOP_SOURCE)
+    done = subprocess.run([COMPILER, *CFLAGS, source.name, "-o", library.name], cwd=folder,
+                          capture_output=True, text=True)
+    return library if done.returncode == 0 else None
 
 
 def controller_do_step_times(fmu_dir: Path, steps: int = 20000) -> Dict[str, float]:
     """Seconds per doStep of each controller FMU (Python, and native when built), driven by fmpy."""
-    import ctypes
-
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
     out = {}
     for name in ("Controller", "ControllerNative"):
         path = Path(fmu_dir) / f"{name}.fmu"
@@ -138,15 +155,20 @@ def run_bench(stop_time: float = 20.0, repeat: int = 3, scenario_path=DEFAULT_SC
     native = None
     if (DEFAULT_FMU_DIR / "ControllerNative.fmu").is_file():
         native = _with_native_controller(scenario)
-    fmi, loops, bare, fmi_native, calls = [], [], [], [], []
-    for _ in range(repeat):  # interleaved, so all see the same machine load
-        wall, loop = co_simulation(scenario)
-        fmi.append(wall)
-        loops.append(loop)
-        bare.append(in_process(scenario))
-        if native is not None:
-            fmi_native.append(co_simulation(native)[0])
-        calls.append(fmu_call_times(scenario))
+    fmi, loops, bare, fmi_native, calls, noop_loops = [], [], [], [], [], []
+    with tempfile.TemporaryDirectory(prefix="liftfmu-bench-") as folder:
+        library = noop_library(Path(folder))
+        noop = NoopCalls(library) if library is not None else None
+        for _ in range(repeat):  # interleaved, so all see the same machine load
+            wall, loop = co_simulation(scenario)
+            fmi.append(wall)
+            loops.append(loop)
+            bare.append(in_process(scenario))
+            if native is not None:
+                fmi_native.append(co_simulation(native)[0])
+            calls.append(fmu_call_times(scenario))
+            if noop is not None:
+                noop_loops.append(co_simulation(scenario, instrument=noop)[1])
     t_fmi, t_bare = min(fmi), min(bare)
     figures = {
         "simulated_s": stop_time,
@@ -173,13 +195,14 @@ def run_bench(stop_time: float = 20.0, repeat: int = 3, scenario_path=DEFAULT_SC
     for name, seconds in controller_do_step_times(DEFAULT_FMU_DIR).items():
         figures[f"{name}_do_step_us"] = seconds * 1e6
         print(f"  {name}.fmu: {seconds * 1e6:7.2f} us per doStep (setReal + doStep through fmpy's ctypes)")
-    figures.update(_breakdown(scenario.experiment.n_steps, min(loops), calls))
+    figures.update(_breakdown(scenario.experiment.n_steps, min(loops), calls,
+                              min(noop_loops) if noop_loops else None))
     return figures
 
 
-def _breakdown(n_steps: int, loop_wall: float, calls) -> Dict[str, float]:
+def _breakdown(n_steps: int, loop_wall: float, calls, noop_loop_wall: Optional[float]) -> Dict[str, float]:
     """Print and return where a base step's time goes (see the module docstring)."""
-    per_call = min(calls, key=lambda c: sum(c.values()))  # the instrumented run with the least FMU time
+    per_call = min(calls, key=lambda c: sum(c.values()))  # the timed run with the least FMU time
     figures: Dict[str, float] = {}
     per_component: Dict[str, Dict[str, float]] = {}
     for (component, function), us in per_call.items():
@@ -190,14 +213,19 @@ def _breakdown(n_steps: int, loop_wall: float, calls) -> Dict[str, float]:
     figures["loop_wall_us_per_step"] = loop_us
     figures["fmu_calls_us_per_step"] = fmu_us
     figures["master_own_us_per_step"] = loop_us - fmu_us
-    print("  where a base step's time goes (us per base step; FMU calls timed one by one in an instrumented")
-    print("  run, the timer's cost subtracted; each call includes ctypes' call into the library):")
+    print("  where a base step's time goes (us per base step of the stepping loop; each FMU's calls timed")
+    print("  one by one in a timed run, the timer's cost subtracted, ctypes' call into the library included):")
     for component, functions in per_component.items():
         total = sum(functions.values())
         figures[f"{component}_us_per_step"] = total
         parts = ", ".join(f"{f.replace('fmi2', '')} {us:.2f}" for f, us in functions.items())
         print(f"    {component:12s} {total:7.2f}  ({parts})")
     print(f"    {'FMU calls':12s} {fmu_us:7.2f}")
-    print(f"    {'master':12s} {loop_us - fmu_us:7.2f}  (uninstrumented loop wall {loop_us:.2f} per base step, "
+    print(f"    {'master':12s} {loop_us - fmu_us:7.2f}  (a: the loop of an uninstrumented run, {loop_us:.2f}, "
           f"minus the FMU calls)")
+    if noop_loop_wall is not None:
+        noop_us = noop_loop_wall / n_steps * 1e6
+        figures["master_noop_us_per_step"] = noop_us
+        print(f"    {'master':12s} {noop_us:7.2f}  (b: the loop with every FMI call made to a no-op C function, "
+              f"ctypes' calls included)")
     return figures

@@ -25,6 +25,7 @@ rebuilt only when an event changes what feeds an input.
 
 from __future__ import annotations
 
+import ctypes
 import math
 from typing import Any, Callable, NamedTuple, Optional, Sequence, Tuple
 
@@ -67,14 +68,14 @@ class Gather(NamedTuple):
 
 class Action(NamedTuple):
     """What one instance does at one base step, in the system's order: step over ``h``
-    (0.0: it does not step) after its ``sets``, then publish through ``gets`` (empty: it
+    (a ``c_double``; None: it does not step) after its ``sets``, then publish through ``gets`` (empty: it
     does not publish), checking its Reals finite (``real_one``: the only Real, else
     ``real_out``: all of them; both None: no Real)."""
 
     instance: FmuInstance
     component: Any
     do_step: Callable
-    h: float
+    h: Any
     sets: Tuple[InputSet, ...]
     gets: Tuple[OutputGet, ...]
     real_out: Any
@@ -147,7 +148,7 @@ class FixedStepAlgorithm:
                     real_one = inst.ports["Real"].get_vals
                 else:
                     real_out = ro
-            h = steps * dt if steps else 0.0
+            h = ctypes.c_double(steps * dt) if steps else None
             if steps or gets:
                 actions.append(Action(inst, inst.component, inst.do_step, h, sets, gets, real_out, real_one))
         return Phase(tuple(gathers), tuple(actions))
@@ -177,6 +178,7 @@ class FixedStepAlgorithm:
         next_change = schedule.next_step
         every = recorder.every
         next_row = every
+        t = ctypes.c_double(0.0)  # the time of the step, passed to every fmi2DoStep
         n = 0
         try:
             for n in range(N):
@@ -194,9 +196,9 @@ class FixedStepAlgorithm:
                         vals[j] = a[i]
                     for j, b in biases:
                         vals[j] += b
-                t = n * dt
+                t.value = n * dt
                 for inst, c, do_step, h, sets, gets, real_out, real_one in actions:
-                    if h:
+                    if h is not None:
                         for fn, vrs, nv, vals, copies, biases, name in sets:
                             for j, a, i in copies:  # Gauss-Seidel: what the predecessors just produced
                                 vals[j] = a[i]

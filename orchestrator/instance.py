@@ -5,8 +5,9 @@ The hot loop calls the FMU's C functions through prototypes that convert nothing
 fmpy's prototypes declare argtypes, so every call converts the component handle, the
 value-reference array, the count and the value array again (about a microsecond per
 call). Here the component is a pre-built ``c_void_p``, the counts pre-built
-``c_size_t`` and the arrays ctypes arrays, passed as they are; only fmi2DoStep keeps a
-typed prototype (its two times are Python floats).
+``c_size_t``, the arrays ctypes arrays and fmi2DoStep's two times ``c_double`` objects
+the algorithm keeps (the time of the step written into one before each step), all
+passed as they are.
 """
 
 from __future__ import annotations
@@ -24,10 +25,11 @@ GET = {"Real": "fmi2GetReal", "Integer": "fmi2GetInteger", "Boolean": "fmi2GetBo
 SET = {"Real": "fmi2SetReal", "Integer": "fmi2SetInteger", "Boolean": "fmi2SetBoolean"}
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
-#: fmi2Set*/fmi2Get*(component, vr[], nvr, value[]): arguments passed unconverted
-_UNTYPED = ctypes.CFUNCTYPE(ctypes.c_int)
-#: fmi2DoStep(component, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint)
-_DO_STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+#: fmi2Set*/fmi2Get*(component, vr[], nvr, value[]) and fmi2DoStep(component,
+#: currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint):
+#: returns fmi2Status; the arguments are ctypes objects (or a Python int for an int),
+#: passed unconverted
+UNTYPED = ctypes.CFUNCTYPE(ctypes.c_int)
 
 
 def _status_name(status: int):
@@ -145,14 +147,14 @@ class FmuInstance:
         self.fmu = fmi2.FMU2Slave(guid=self.info.guid, unzipDirectory=self.unzipdir,
                                   modelIdentifier=self.info.model_identifier, instanceName=self.name)
 
-    def bind(self, call_timer=None) -> None:
+    def bind(self, instrument=None) -> None:
         """Bind the C functions the hot loop calls (after fmi2Instantiate).
 
         Per type, read after every step: what feeds a connection, and every Real (the
         non-finite check); Integer and Boolean variables that are only recorded are read
         only before a recorded row (``cold_gets``): one FMI call fewer per type and step.
-        call_timer: an object whose ``wrap(instance, function, fn)`` returns a callable
-        to use instead of fn (an instrumented run), or None.
+        instrument: an object whose ``wrap(instance, function, fn)`` returns the callable
+        to use instead of fn (an instrumented run, see ``orchestrator.instrument``), or None.
         """
         fmu = self.fmu
         self.component = ctypes.c_void_p(fmu.component)
@@ -160,15 +162,15 @@ class FmuInstance:
 
         def bound(name: str, prototype):
             fn = prototype(ctypes.cast(fns[name], ctypes.c_void_p).value)
-            return call_timer.wrap(self.name, name, fn) if call_timer is not None else fn
+            return instrument.wrap(self.name, name, fn) if instrument is not None else fn
 
-        self.do_step = bound("fmi2DoStep", _DO_STEP)
+        self.do_step = bound("fmi2DoStep", UNTYPED)
         ports = self.ports
-        self.gets = tuple((p, bound(GET[t], _UNTYPED)) for t, p in ports.items()
+        self.gets = tuple((p, bound(GET[t], UNTYPED)) for t, p in ports.items()
                           if len(p.get_names) and (p.fed or t == "Real"))
-        self.cold_gets = tuple((p, bound(GET[t], _UNTYPED)) for t, p in ports.items()
+        self.cold_gets = tuple((p, bound(GET[t], UNTYPED)) for t, p in ports.items()
                                if len(p.get_names) and not (p.fed or t == "Real"))
-        self.sets = tuple((p, bound(SET[t], _UNTYPED)) for t, p in ports.items() if len(p.set_names))
+        self.sets = tuple((p, bound(SET[t], UNTYPED)) for t, p in ports.items() if len(p.set_names))
         pr = ports["Real"]
         # the Reals read back, as a memoryview of doubles: tolist() is the cheapest copy
         self.real_out = memoryview(pr.get_vals).cast("B").cast("d") if pr.get_names else None

@@ -45,18 +45,19 @@ class Execution:
     observers: objects with any of ``start(names)``, ``sample(t, values)`` (at every
     recorded row, values in the order of names) and ``finish(result)``.
     generic_log_message: a classifier of FMU log messages (see ``simulate``).
-    call_timer: for an instrumented run, an object whose ``wrap(instance, function, fn)``
-    returns the callable the loop calls instead of each fmi2Set*/fmi2Get*/fmi2DoStep.
+    instrument: for an instrumented run, an object whose ``wrap(instance, function, fn)``
+    returns the callable the loop calls instead of each fmi2Set*/fmi2Get*/fmi2DoStep
+    (``orchestrator.instrument``: timing them, or no-op functions).
     After ``run``, ``loop_wall_s`` is the wall time of the stepping loop alone (base step
     0 to the stop time, events and recorded rows included; no setup nor teardown).
     """
 
     def __init__(self, scenario: Scenario, observers: Iterable[Any] = (),
-                 generic_log_message: Optional[Callable[[str], bool]] = None, call_timer=None):
+                 generic_log_message: Optional[Callable[[str], bool]] = None, instrument=None):
         self.scenario = scenario
         self.observers = list(observers)
         self.generic_log_message = generic_log_message
-        self.call_timer = call_timer
+        self.instrument = instrument
         self.instances: Dict[str, FmuInstance] = {}
         self.loop_wall_s: Optional[float] = None
 
@@ -101,7 +102,7 @@ class Execution:
             records = tuple(logs.records)
         wall = _time.perf_counter() - t_start
         if recorder is None:  # failed before anything could be recorded
-            recorder = Recorder(names, (), N, exp.output_every, dt)
+            recorder = Recorder(names, (), exp.output_every, dt)
         result = Result(scenario=scenario, time=recorder.time(), signals=recorder.signals(), kinds=kinds,
                         logs=records, wall_time=wall, status="ok" if error is None else "failed",
                         steps=steps_done, fmus=fmus, error=error)
@@ -175,7 +176,7 @@ class Execution:
         cold = [sl for sl in inst.values() if any(len(p.get_names) and not (p.fed or t == "Real")
                                                   for t, p in sl.ports.items())]
         exp = scenario.experiment
-        return Recorder(names, sources, exp.n_steps, exp.output_every, exp.step, cold, self.observers)
+        return Recorder(names, sources, exp.output_every, exp.step, cold, self.observers)
 
     def _initialise(self, logs: LogSink) -> None:
         """Instantiate and initialise every instance, in order."""
@@ -196,7 +197,7 @@ class Execution:
             params = self.scenario.parameters.get(sl.name)
             if params:
                 sl.set_values(dict(params), "setting parameters")
-            sl.bind(self.call_timer)
+            sl.bind(self.instrument)
             sl.push_inputs()
             sl.call("fmi2ExitInitializationMode", sl.fmu.exitInitializationMode)
             sl.can_terminate = True

@@ -5,11 +5,21 @@ observers (objects with any of ``start(names)``, ``sample(t, values)``, ``finish
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Sequence, Tuple
+from array import array
+from operator import itemgetter
+from typing import Any, Callable, Dict, List, Sequence, Tuple
 
 import numpy as np
 
 from .instance import CallFailed, FmuInstance
+
+
+def _reader(indices: List[int]) -> Callable:
+    """A C-level read of these indices of a ctypes array, as a sequence."""
+    first = indices[0]
+    if indices == list(range(first, first + len(indices))):
+        return itemgetter(slice(first, first + len(indices)))
+    return itemgetter(*indices)  # two or more: a tuple
 
 
 class Recorder:
@@ -17,16 +27,29 @@ class Recorder:
 
     sources: per signal, the ctypes array and index its value is read from;
     cold: the instances with values that are only recorded, read just before a row.
+    A row is read one array at a time (the signals grouped by the array they come
+    from) and appended to one flat array of doubles; ``signals`` puts the columns back
+    in the order of the names.
     """
 
-    def __init__(self, names: Sequence[str], sources: Sequence[Tuple[Any, int]], n_steps: int,
-                 every: int, step: float, cold: Sequence[FmuInstance] = (), observers: Sequence[Any] = ()):
+    def __init__(self, names: Sequence[str], sources: Sequence[Tuple[Any, int]], every: int, step: float,
+                 cold: Sequence[FmuInstance] = (), observers: Sequence[Any] = ()):
         self.names = list(names)
-        self.sources = tuple(sources)
         self.every = every
         self.step = step
         self.cold = tuple(cold)
-        self.buffer = np.zeros((n_steps // every + 1, len(self.names)))
+        groups: Dict[int, Tuple[Any, List[int], List[int]]] = {}
+        for position, (a, j) in enumerate(sources):
+            g = groups.setdefault(id(a), (a, [], []))
+            g[1].append(j)
+            g[2].append(position)
+        self._reads = tuple((_reader(indices), a) for a, indices, _ in groups.values())
+        gathered = [position for _, _, positions in groups.values() for position in positions]
+        #: per signal (in the order of names): its place in a gathered row
+        self._place = [0] * len(gathered)
+        for place, position in enumerate(gathered):
+            self._place[position] = place
+        self.values = array("d")  # the rows, gathered order, one after the other
         self.rows = 0
         self.observers = list(observers)
         self._samplers = [o for o in self.observers if hasattr(o, "sample")]
@@ -47,19 +70,27 @@ class Recorder:
                 if f.step is None:
                     f.step = n
                 raise
-        row = [a[j] for a, j in self.sources]
-        self.buffer[self.rows] = row
+        gathered: List[Any] = []
+        for read, a in self._reads:
+            gathered += read(a)
+        self.values.extend(gathered)
         self.rows += 1
-        t = n * self.step
-        for o in self._samplers:
-            o.sample(t, row)
+        if self._samplers:
+            row = [gathered[place] for place in self._place]
+            t = n * self.step
+            for o in self._samplers:
+                o.sample(t, row)
 
     def time(self) -> np.ndarray:
         """The time of each recorded row: t = n * step, n an integer."""
         return (np.arange(self.rows, dtype=np.int64) * self.every) * self.step
 
     def signals(self) -> Dict[str, np.ndarray]:
-        return {name: self.buffer[:self.rows, i].copy() for i, name in enumerate(self.names)}
+        """The recorded rows, one float64 array per signal."""
+        if not self.rows:
+            return {name: np.zeros(0) for name in self.names}
+        rows = np.frombuffer(self.values, dtype=np.float64).reshape(self.rows, len(self.names))
+        return {name: rows[:, place].copy() for name, place in zip(self.names, self._place)}
 
     def finish(self, result) -> None:
         for o in self.observers:
