@@ -21,7 +21,9 @@
      b. ``master_noop_us_per_step``: the same loop with every FMI call made to a C
         function that does nothing (compiled here with the native FMU's compiler;
         skipped without one): what the master costs, ctypes' calls into the library
-        included (which the figures of the FMUs' calls also contain).
+        included (which the figures of the FMUs' calls also contain); its wall time,
+        and (``master_noop_cpu_us_per_step``) the process's CPU time in the loop,
+        which other processes of a shared machine do not inflate.
    Each figure is the best of ``repeat`` runs, the runs of each kind interleaved.
 
 Prints wall times, the real-time factor, the FMI overhead ratio (co-simulation wall
@@ -84,15 +86,16 @@ def in_process(scenario) -> float:
     return time.perf_counter() - t0
 
 
-def co_simulation(scenario, instrument=None, observers=()) -> Tuple[float, float]:
-    """The wall time of a run (setup and teardown included) and of its stepping loop alone (s)."""
+def co_simulation(scenario, instrument=None, observers=()) -> Tuple[float, float, float]:
+    """The wall time of a run (setup and teardown included), and the wall and CPU time of
+    its stepping loop alone (s)."""
     t0 = time.perf_counter()
     execution = Execution(scenario, observers=observers, instrument=instrument)
     result = execution.run()
     wall = time.perf_counter() - t0
     if result.error is not None:
         raise result.error
-    return wall, execution.loop_wall_s
+    return wall, execution.loop_wall_s, execution.loop_cpu_s
 
 
 def fmu_call_times(scenario) -> Dict[Tuple[str, str], float]:
@@ -155,12 +158,12 @@ def run_bench(stop_time: float = 20.0, repeat: int = 3, scenario_path=DEFAULT_SC
     native = None
     if (DEFAULT_FMU_DIR / "ControllerNative.fmu").is_file():
         native = _with_native_controller(scenario)
-    fmi, loops, bare, fmi_native, calls, noop_loops = [], [], [], [], [], []
+    fmi, loops, bare, fmi_native, calls, noop_loops, noop_cpu = [], [], [], [], [], [], []
     with tempfile.TemporaryDirectory(prefix="liftfmu-bench-") as folder:
         library = noop_library(Path(folder))
         noop = NoopCalls(library) if library is not None else None
         for _ in range(repeat):  # interleaved, so all see the same machine load
-            wall, loop = co_simulation(scenario)
+            wall, loop, _ = co_simulation(scenario)
             fmi.append(wall)
             loops.append(loop)
             bare.append(in_process(scenario))
@@ -168,7 +171,9 @@ def run_bench(stop_time: float = 20.0, repeat: int = 3, scenario_path=DEFAULT_SC
                 fmi_native.append(co_simulation(native)[0])
             calls.append(fmu_call_times(scenario))
             if noop is not None:
-                noop_loops.append(co_simulation(scenario, instrument=noop)[1])
+                _, loop, cpu = co_simulation(scenario, instrument=noop)
+                noop_loops.append(loop)
+                noop_cpu.append(cpu)
     t_fmi, t_bare = min(fmi), min(bare)
     figures = {
         "simulated_s": stop_time,
@@ -196,11 +201,11 @@ def run_bench(stop_time: float = 20.0, repeat: int = 3, scenario_path=DEFAULT_SC
         figures[f"{name}_do_step_us"] = seconds * 1e6
         print(f"  {name}.fmu: {seconds * 1e6:7.2f} us per doStep (setReal + doStep through fmpy's ctypes)")
     figures.update(_breakdown(scenario.experiment.n_steps, min(loops), calls,
-                              min(noop_loops) if noop_loops else None))
+                              (min(noop_loops), min(noop_cpu)) if noop_loops else None))
     return figures
 
 
-def _breakdown(n_steps: int, loop_wall: float, calls, noop_loop_wall: Optional[float]) -> Dict[str, float]:
+def _breakdown(n_steps: int, loop_wall: float, calls, noop_loop: Optional[Tuple[float, float]]) -> Dict[str, float]:
     """Print and return where a base step's time goes (see the module docstring)."""
     per_call = min(calls, key=lambda c: sum(c.values()))  # the timed run with the least FMU time
     figures: Dict[str, float] = {}
@@ -223,9 +228,10 @@ def _breakdown(n_steps: int, loop_wall: float, calls, noop_loop_wall: Optional[f
     print(f"    {'FMU calls':12s} {fmu_us:7.2f}")
     print(f"    {'master':12s} {loop_us - fmu_us:7.2f}  (a: the loop of an uninstrumented run, {loop_us:.2f}, "
           f"minus the FMU calls)")
-    if noop_loop_wall is not None:
-        noop_us = noop_loop_wall / n_steps * 1e6
+    if noop_loop is not None:
+        noop_us, noop_cpu_us = (seconds / n_steps * 1e6 for seconds in noop_loop)
         figures["master_noop_us_per_step"] = noop_us
+        figures["master_noop_cpu_us_per_step"] = noop_cpu_us
         print(f"    {'master':12s} {noop_us:7.2f}  (b: the loop with every FMI call made to a no-op C function, "
-              f"ctypes' calls included)")
+              f"ctypes' calls included; CPU time {noop_cpu_us:.2f})")
     return figures

@@ -49,7 +49,9 @@ class Execution:
     returns the callable the loop calls instead of each fmi2Set*/fmi2Get*/fmi2DoStep
     (``orchestrator.instrument``: timing them, or no-op functions).
     After ``run``, ``loop_wall_s`` is the wall time of the stepping loop alone (base step
-    0 to the stop time, events and recorded rows included; no setup nor teardown).
+    0 to the stop time, events and recorded rows included; no setup nor teardown) and
+    ``loop_cpu_s`` the process's CPU time in it (``time.process_time``: what other
+    processes of a shared machine do not inflate).
     """
 
     def __init__(self, scenario: Scenario, observers: Iterable[Any] = (),
@@ -60,6 +62,7 @@ class Execution:
         self.instrument = instrument
         self.instances: Dict[str, FmuInstance] = {}
         self.loop_wall_s: Optional[float] = None
+        self.loop_cpu_s: Optional[float] = None
 
     def run(self) -> Result:
         """Run to the stop time; return the Result (``error`` set when the run failed)."""
@@ -84,9 +87,10 @@ class Execution:
                 recorder.sample(0, read_cold=False)
                 algorithm = FixedStepAlgorithm(list(self.instances.values()), dt, N,
                                                jacobi=exp.algorithm == "jacobi")
-                t_loop = _time.perf_counter()
+                t_loop, cpu_loop = _time.perf_counter(), _time.process_time()
                 steps_done = algorithm.run(schedule, recorder)
                 self.loop_wall_s = _time.perf_counter() - t_loop
+                self.loop_cpu_s = _time.process_time() - cpu_loop
             except CallFailed as f:
                 n = f.step or 0
                 error = RunError(f.what, component=f.instance.name, variable=f.variable, time=n * dt,
