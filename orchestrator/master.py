@@ -67,6 +67,7 @@ class Execution:
     def run(self) -> Result:
         """Run to the stop time; return the Result (``error`` set when the run failed)."""
         t_start = _time.perf_counter()
+        self.instances = {}
         scenario = self.scenario
         exp = scenario.experiment
         dt, N = exp.step, exp.n_steps
@@ -106,7 +107,7 @@ class Execution:
             records = tuple(logs.records)
         wall = _time.perf_counter() - t_start
         if recorder is None:  # failed before anything could be recorded
-            recorder = Recorder(names, (), exp.output_every, dt)
+            recorder = Recorder(names, (), exp.output_every, dt, observers=self.observers)
         result = Result(scenario=scenario, time=recorder.time(), signals=recorder.signals(), kinds=kinds,
                         logs=records, wall_time=wall, status="ok" if error is None else "failed",
                         steps=steps_done, fmus=fmus, error=error)
