@@ -33,7 +33,6 @@ time / in-process wall time) and the breakdown. It measures; it checks nothing.
 from __future__ import annotations
 
 import ctypes
-import dataclasses
 import shutil
 import subprocess
 import tempfile
