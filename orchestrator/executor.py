@@ -1,0 +1,303 @@
+"""Many independent jobs on dask.distributed: a local cluster of worker processes, or an existing one.
+
+::
+
+    from orchestrator.executor import Executor, Job
+    with Executor(workers=2, scratch_dir="results/sweep/.dask") as ex:
+        for done in ex.run(simulate_one, [Job("a", 1), Job("b", 2)]):
+            print(done.key, done.status, done.value or done.error)
+
+- A job is a key and an argument; ``fn(argument)`` runs on a worker and its return value
+  (it must pickle) comes back to the client. ``fn`` is any importable function: the
+  executor knows nothing of what it runs, so a caller replaces it to change how one job
+  runs (e.g. a function that keeps its instances from job to job in the worker process).
+- By default a :class:`distributed.LocalCluster` of one worker *process* per core, one
+  thread each (FMU binaries hold native, process-wide state: no two jobs share a
+  process at the same time), started and stopped by the executor. Its scratch space
+  (Dask's local directories, the workers' temporary directory through ``TMPDIR``) lies
+  under ``scratch_dir`` and is removed when the executor closes: nothing is left in the
+  system's temporary directory.
+- ``scheduler="tcp://HOST:PORT"``: the jobs go to an existing cluster instead (its
+  workers must import ``fn`` and reach whatever files the arguments name).
+- Results stream back as they complete (``as_completed``): :meth:`Executor.run` yields a
+  :class:`JobResult` per job, in completion order. A job that raises, or whose worker
+  dies, is a result with status ``"failed"`` and its error as text; the others go on.
+- Progress on stderr (:class:`Progress`): a tqdm bar on a terminal (done, failed, rate,
+  time left), plain lines otherwise.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import socket
+import sys
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator, Optional
+
+from .errors import ConfigError
+
+DONE, FAILED = "done", "failed"
+_PLAIN_EVERY_S = 5.0  # seconds between two plain progress lines (besides the first and the last)
+
+
+class SchedulerError(ConfigError):
+    """The scheduler given (``--scheduler``) cannot be used: exit 2."""
+
+    kind = "scheduler"
+
+
+@dataclass(frozen=True)
+class Job:
+    """One unit of work: a key (unique among the jobs of a run) and the argument of the job function."""
+
+    key: str
+    argument: Any
+
+
+@dataclass(frozen=True)
+class JobResult:
+    """What came back for one job.
+
+    status: "done" (``value`` is what the function returned) or "failed" (``error``
+    is the exception's type and message, ``details`` its traceback when there is one).
+    wall_time: seconds the function ran on its worker (None when the worker died).
+    worker: the worker that ran it (host:pid), when known.
+    """
+
+    key: str
+    status: str
+    value: Any = None
+    error: Optional[str] = None
+    details: Optional[str] = None
+    wall_time: Optional[float] = None
+    worker: Optional[str] = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status == DONE
+
+
+def call_job(fn: Callable[[Any], Any], key: str, argument: Any) -> JobResult:
+    """Run one job where it is (on a worker): its result, or its error as text (exceptions do not
+    always pickle, and a failure must not stop the other jobs)."""
+    start = time.perf_counter()
+    where = f"{socket.gethostname()}:{os.getpid()}"
+    try:
+        value = fn(argument)
+    except Exception as exc:  # any failure of one job is that job's result
+        return JobResult(key, FAILED, error=f"{type(exc).__name__}: {exc}", details=traceback.format_exc(),
+                         wall_time=time.perf_counter() - start, worker=where)
+    return JobResult(key, DONE, value=value, wall_time=time.perf_counter() - start, worker=where)
+
+
+def default_workers() -> int:
+    """One worker per core."""
+    return max(1, os.cpu_count() or 1)
+
+
+class Progress:
+    """Jobs done and failed, rate and time left, on ``stream``: a tqdm bar on a terminal, else
+    a plain line at the first and last job and every few seconds in between."""
+
+    def __init__(self, total: int, label: str = "jobs", stream=None, enabled: bool = True):
+        self.total, self.label = total, label
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = enabled and total > 0
+        self.done = self.failed = 0
+        self.start = time.monotonic()
+        self._last_line = 0.0
+        self._bar = None
+        if self.enabled and _is_terminal(self.stream):
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, desc=label, unit="case", file=self.stream, dynamic_ncols=True)
+
+    def update(self, ok: bool) -> None:
+        if ok:
+            self.done += 1
+        else:
+            self.failed += 1
+        if not self.enabled:
+            return
+        if self._bar is not None:
+            self._bar.set_postfix_str(f"{self.done} done, {self.failed} failed", refresh=False)
+            self._bar.update(1)
+            return
+        now = time.monotonic()
+        finished = self.done + self.failed
+        if finished == 1 or finished == self.total or now - self._last_line >= _PLAIN_EVERY_S:
+            self._last_line = now
+            print(self.line(), file=self.stream, flush=True)
+
+    def line(self) -> str:
+        """'label: 12/30 (11 done, 1 failed), 4.1 per minute, 4m24s left'."""
+        finished = self.done + self.failed
+        elapsed = time.monotonic() - self.start
+        rate = finished / elapsed * 60.0 if elapsed > 0 else 0.0
+        left = (self.total - finished) / (rate / 60.0) if rate > 0 else None
+        text = (f"{self.label}: {finished}/{self.total} ({self.done} done, {self.failed} failed), "
+                f"{rate:.1f} per minute")
+        return text + (f", {_duration(left)} left" if left is not None and finished < self.total else "")
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+
+
+def _is_terminal(stream) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
+def _duration(seconds: float) -> str:
+    seconds = int(round(seconds))
+    h, rest = divmod(seconds, 3600)
+    m, s = divmod(rest, 60)
+    return f"{h}h{m:02d}m" if h else (f"{m}m{s:02d}s" if m else f"{s}s")
+
+
+class Executor:
+    """Runs jobs on a Dask cluster; a context manager that starts and stops a local one.
+
+    workers: worker processes of the local cluster (default: one per core); ignored with
+        ``scheduler``.
+    scheduler: the address of an existing cluster's scheduler (``tcp://HOST:PORT``).
+    scratch_dir: the folder under which a local cluster keeps its scratch space (required
+        for a local cluster: nothing goes to the system's temporary directory); removed
+        when the executor closes.
+    worker_env: environment variables of the local workers (besides TMPDIR, set to a
+        folder of the scratch space).
+    """
+
+    def __init__(self, workers: Optional[int] = None, scheduler: Optional[str] = None,
+                 scratch_dir=None, worker_env: Optional[dict] = None):
+        if scheduler is None and scratch_dir is None:
+            raise ValueError("a local cluster needs a scratch_dir")
+        if workers is not None and workers < 1:
+            raise ConfigError([f"workers: {workers!r} is not allowed; must be a positive number of processes"])
+        self.workers = workers or default_workers()
+        self.scheduler = scheduler
+        self.scratch = Path(scratch_dir).resolve() if scratch_dir is not None else None
+        self.worker_env = dict(worker_env or {})
+        self.cluster = None
+        self.client = None
+        self._config = None
+
+    # --- the cluster -----------------------------------------------------------------------
+
+    def __enter__(self) -> "Executor":
+        try:
+            self.start()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def start(self) -> None:
+        import dask
+        from distributed import Client, LocalCluster
+
+        if self.scheduler is not None:
+            _check_address(self.scheduler)
+            try:
+                self.client = Client(self.scheduler, timeout="10s", set_as_default=False)
+            except (OSError, TimeoutError) as exc:
+                raise SchedulerError([f"--scheduler {self.scheduler}: cannot connect ({exc}); must be the "
+                                      "address of a running `dask scheduler`"]) from None
+            return
+        if self.scratch.exists():  # what a killed run left
+            shutil.rmtree(self.scratch, ignore_errors=True)
+        tmp = self.scratch / "tmp"
+        tmp.mkdir(parents=True, exist_ok=True)
+        self._config = dask.config.set({"temporary-directory": str(self.scratch),
+                                        "distributed.worker.daemon": True,
+                                        "distributed.admin.tick.limit": "30s"})
+        self._config.__enter__()
+        env = {"TMPDIR": str(tmp), "TEMP": str(tmp), "TMP": str(tmp),
+               "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", **self.worker_env}
+        self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                    host="127.0.0.1", scheduler_port=0, dashboard_address=None,
+                                    local_directory=str(self.scratch), env=env,
+                                    memory_limit=0, silence_logs=40)
+        self.client = Client(self.cluster, set_as_default=False)
+
+    def close(self) -> None:
+        for thing in (self.client, self.cluster):
+            if thing is not None:
+                with contextlib.suppress(Exception):
+                    thing.close()
+        self.client = self.cluster = None
+        if self._config is not None:
+            self._config.__exit__(None, None, None)
+            self._config = None
+        if self.scratch is not None and self.scheduler is None:
+            shutil.rmtree(self.scratch, ignore_errors=True)
+
+    # --- the jobs --------------------------------------------------------------------------
+
+    def run(self, fn: Callable[[Any], Any], jobs: Iterable[Job], label: str = "jobs",
+            progress: bool = True) -> Iterator[JobResult]:
+        """Submit every job, then yield their results as they complete (see the module docstring)."""
+        from distributed import as_completed
+
+        jobs = list(jobs)
+        keys = [j.key for j in jobs]
+        if len(set(keys)) != len(keys):
+            raise ValueError("job keys must be unique")
+        bar = Progress(len(jobs), label, enabled=progress)
+        run_id = f"{os.getpid()}-{time.time_ns()}"
+        futures = {}
+        for job in jobs:
+            fut = self.client.submit(call_job, fn, job.key, job.argument, key=f"{label}-{run_id}-{job.key}",
+                                     pure=False, retries=0)
+            futures[fut] = job.key
+        try:
+            for fut in as_completed(list(futures), loop=self.client.loop):
+                key = futures.pop(fut)
+                if fut.status == "finished":
+                    result = fut.result()
+                else:  # the worker died, or the result could not come back
+                    exc = fut.exception()
+                    result = JobResult(key, FAILED, error=f"{type(exc).__name__}: {exc}")
+                fut.release()
+                bar.update(result.ok)
+                yield result
+        finally:
+            for fut in futures:  # the client left early (an error, an interruption): cancel the rest
+                fut.cancel()
+            bar.close()
+
+
+def _check_address(address: str) -> None:
+    scheme, sep, rest = address.partition("://")
+    host, colon, port = rest.rpartition(":")
+    if not sep or scheme not in ("tcp", "tls") or not colon or not host or not port.isdigit():
+        raise SchedulerError([f"--scheduler {address}: not an address; must be tcp://HOST:PORT"])
+
+
+def run_jobs(fn: Callable[[Any], Any], jobs: Iterable[Job], on_result: Callable[[JobResult], None],
+             workers: Optional[int] = None, scheduler: Optional[str] = None, scratch_dir=None,
+             label: str = "jobs", progress: bool = True) -> int:
+    """Run the jobs (on a local cluster started for them, or on ``scheduler``), calling
+    ``on_result`` on the client for each result as it comes; return the number that failed."""
+    jobs = list(jobs)
+    if not jobs:
+        return 0
+    failed = 0
+    with Executor(workers=min(workers or default_workers(), len(jobs)), scheduler=scheduler,
+                  scratch_dir=scratch_dir) as ex:
+        for result in ex.run(fn, jobs, label=label, progress=progress):
+            failed += not result.ok
+            on_result(result)
+    return failed
