@@ -191,6 +191,14 @@ def target_of(scenario: Scenario) -> Optional[float]:
     return None
 
 
+def write_metrics(out_dir, scenario: Scenario, metrics: _metrics.Metrics) -> Path:
+    """``metrics.json`` in out_dir: the scenario's path and the paper's metrics of its run."""
+    path = Path(out_dir) / "metrics.json"
+    atomic_write(path, json.dumps({"scenario": str(scenario.path), **metrics.to_dict()}, indent=2,
+                                  sort_keys=True) + "\n")
+    return path
+
+
 def run_scenario(path, out_dir=None, plot: bool = True, build: bool = True,
                  overrides: Sequence[str] = ()) -> Outcome:
     """Validate and run one scenario; write signals.csv, metrics.json, run.json and plot.png to out_dir.
@@ -220,10 +228,7 @@ def run_scenario(path, out_dir=None, plot: bool = True, build: bool = True,
     files: Dict[str, Path] = {}
     if out is not None:
         files = {"signals": out / "signals.csv", "run": out / "run.json"}  # written by simulate
-        metrics_path = out / "metrics.json"
-        atomic_write(metrics_path, json.dumps({"scenario": str(scenario.path), **m.to_dict()}, indent=2,
-                                              sort_keys=True) + "\n")
-        files["metrics"] = metrics_path
+        files["metrics"] = write_metrics(out, scenario, m)
         if plot:
             from .plot import plot_result
 

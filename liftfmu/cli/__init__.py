@@ -17,10 +17,10 @@ from typing import List, Optional
 from orchestrator.errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ToolError, UsageError  # noqa: F401
 
 from ..slaves.pythonfmu_compat import exit_without_finalization
-from . import build, export, regress, run
+from . import build, export, regress, run, sweep
 
 #: the command groups, in the order ``liftfmu --help`` lists them
-GROUPS = (build, run, export, regress)
+GROUPS = (build, run, export, regress, sweep)
 
 
 def print_problems(header: str, problems) -> None:

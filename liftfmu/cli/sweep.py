@@ -1,0 +1,55 @@
+"""``liftfmu sweep``: many runs of one scenario with values varied, on Dask (docs/sweeps.md)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from orchestrator.errors import EXIT_FAILED, EXIT_OK
+
+from ..sweep import load_spec, run_sweep
+
+
+def cmd_sweep(args) -> int:
+    spec = Path(args.spec)
+    if args.dry_run:
+        sw = load_spec(spec)
+        width = max((len(c.name) for c in sw.cases), default=4)
+        for c in sw.cases:
+            values = ", ".join(f"{k} = {v!r}" for k, v in c.values.items())
+            print(f"{c.name:<{width}}  {c.id}  {values}")
+        print(f"{len(sw.cases)} case{'s' if len(sw.cases) != 1 else ''} of {spec}")
+        return EXIT_OK
+    out = Path(args.out) if args.out else Path("results") / spec.stem
+    report = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler, plot=args.plot)
+    print(f"{spec}: {len(report.ran)} case(s) run, {len(report.skipped)} already done, "
+          f"{len(report.failed)} failed")
+    for name in report.failed:
+        row = next(r for r in report.table.to_pylist() if r["case"] == name)
+        print(f"  failed: {name}: {row['error']}")
+    for name, file in report.files.items():
+        print(f"  {name}: {file}")
+    return EXIT_FAILED if report.failed else EXIT_OK
+
+
+def _positive(text: str) -> int:
+    import argparse
+
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed; must be a positive number of worker processes")
+    return n
+
+
+def register(sub) -> None:
+    p = sub.add_parser("sweep", help="run a sweep: a base scenario with values varied (lists, grids, samples), on Dask")
+    p.add_argument("spec", metavar="SPEC", help="a sweep spec (TOML, e.g. scenarios/sweeps/pushes.toml)")
+    p.add_argument("--workers", type=_positive, help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask scheduler (tcp://HOST:PORT) instead of a local cluster")
+    p.add_argument("--out", help="output folder (default: results/<spec name>); rerun into it to resume")
+    p.add_argument("--plot", action="store_true", help="write each metric against the swept values as PNG (plots/)")
+    p.add_argument("--dry-run", action="store_true", help="list the cases and stop")
+    p.set_defaults(func=cmd_sweep)

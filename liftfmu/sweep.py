@@ -1,0 +1,731 @@
+"""Sweeps: many runs of one base scenario with values varied, on Dask, resumable.
+
+::
+
+    from liftfmu.sweep import sweep
+    table = sweep("scenarios/sweeps/pushes.toml", "results/pushes")   # a pyarrow.Table
+    table.to_pandas()
+
+A spec (TOML, ``docs/sweeps.md``) names a base scenario and what to vary; every case is
+a scenario value (the base changed by ``Scenario.changed``), validated before anything
+runs. The cases run on an :class:`orchestrator.executor.Executor` (a local cluster of
+worker processes, or an existing one); each comes back to this process, which writes its
+result folder ``cases/<name>/`` (signals.csv, run.json, metrics.json, as ``liftfmu run``
+writes them, then case.json, the case's row) and, at the end, the table of all cases
+(``sweep.parquet``, ``sweep.csv``). ``sweep.json`` records the base and the cases, so that
+a rerun into the same folder skips the cases done and refuses a changed spec.
+
+What a worker needs: the FMUs and any table file, on a file system shared with this
+process at the same paths (a local cluster does; a remote worker must mount the project
+and the package importable). Each case carries the sha256 of every such file, and the
+worker checks them before it runs: a missing or different file fails that case, naming it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import itertools
+import json
+import math
+import random
+import re
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+
+from orchestrator import RunError, Scenario
+from orchestrator.errors import ConfigError, ScenarioError
+from orchestrator.executor import DONE, Job, JobResult, run_jobs
+from orchestrator.files import atomic_write, sha256_file
+from orchestrator.results import write_results
+from orchestrator.system import fmu_info
+
+from . import metrics as _metrics
+from .run import MODELS, check_output_folder, load, run_scenario, write_metrics
+
+SPEC_KEYS = ("description", "base", "name", "experiment", "parameters", "vary")
+VARY_KINDS = ("values", "grid", "zip", "random")
+DISTRIBUTIONS = {  # name -> (required keys, optional keys)
+    "uniform": (("low", "high"), ("round",)),
+    "normal": (("mean", "std"), ("round",)),
+    "truncated_normal": (("mean", "std", "low", "high"), ("round",)),
+    "choice": (("values",), ("weights",)),
+}
+METRICS = tuple(f.name for f in fields(_metrics.Metrics))
+ROW_FIXED = ("case", "id", "status", "error", "wall_time_s")
+MANIFEST = "sweep.json"
+CASES_DIR = "cases"
+CASE_FILE = "case.json"
+TABLE_PARQUET, TABLE_CSV = "sweep.parquet", "sweep.csv"
+SCRATCH = ".dask"
+OK, FAILED = "ok", "failed"
+_NAME_FIELD = re.compile(r"\{([^{}:]+)(?::([^{}]*))?\}")
+_SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+=-]*$")
+_TRUNCATED_TRIES = 10000
+
+
+class SpecError(ConfigError):
+    """A sweep spec, or a case it makes, is not valid (exit 2)."""
+
+    kind = "sweep spec"
+
+
+class ResultsFolderError(ConfigError):
+    """The output folder holds the results of another sweep (exit 2)."""
+
+    kind = "output folder"
+
+
+# --- the spec --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run of a sweep: its name, its stable id (from its values) and its scenario, validated."""
+
+    name: str
+    id: str
+    values: Mapping[str, Any]  # swept key -> value, in the spec's order
+    scenario: Scenario = field(compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A spec expanded: the base scenario (with the spec's fixed changes) and every case."""
+
+    path: Optional[Path]
+    description: str
+    base: Scenario = field(repr=False)
+    keys: Tuple[str, ...]  # the swept keys, in order
+    cases: Tuple[Case, ...]
+    base_fingerprint: str  # sha256 of the base as run (its data and its FMUs' digests)
+
+    def case(self, name: str) -> Case:
+        return next(c for c in self.cases if c.name == name)
+
+
+def case_id(values: Mapping[str, Any]) -> str:
+    """A stable id of a case from its values: the first 12 hex digits of a sha256 of them
+    (numbers as floats, so that 130 and 130.0 are one case; the keys sorted)."""
+    norm = {k: (float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v)
+            for k, v in values.items()}
+    text = json.dumps(norm, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:12]
+
+
+def scenario_key(key: str) -> str:
+    """The dotted key of the scenario's TOML that a swept key changes: ``experiment.X`` and
+    ``rates.X`` as they are, any other ``component.parameter`` under [parameters]."""
+    return key if key.split(".", 1)[0] in ("experiment", "rates") else f"parameters.{key}"
+
+
+def load_spec(spec, build: bool = True) -> Sweep:
+    """Read and expand a spec: a TOML file, or its content as a mapping (relative names then
+    relative to the current folder; a key ``folder`` may say another). Every case is a
+    validated scenario; SpecError lists every problem, each naming the case and the key."""
+    if isinstance(spec, Sweep):
+        return spec
+    if isinstance(spec, Mapping):
+        data = dict(spec)
+        folder = Path(data.pop("folder", ".")).resolve()
+        path, where = None, "sweep spec"
+    else:
+        path = Path(spec).resolve()
+        where = str(path)
+        folder = path.parent
+        try:
+            with open(path, "rb") as f:
+                data = tomllib.load(f)
+        except FileNotFoundError:
+            raise SpecError([f"{where}: no such file"]) from None
+        except tomllib.TOMLDecodeError as exc:
+            raise SpecError([f"{where}: not valid TOML: {exc}"]) from None
+        except OSError as exc:
+            raise SpecError([f"{where}: cannot be read ({exc.strerror or exc})"]) from None
+    problems: List[str] = []
+    for key in data:
+        if key not in SPEC_KEYS:
+            problems.append(f"{where}: {key}: not a key of a sweep spec; must be one of "
+                            + ", ".join(SPEC_KEYS))
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        problems.append(f"{where}: description: {description!r} is not a string")
+        description = ""
+    template = data.get("name")
+    if template is not None and (not isinstance(template, str) or not template.strip()):
+        problems.append(f"{where}: name: {template!r} is not allowed; must be a template such as "
+                        "\"push{operator.F_step:g}_m{plant.m_patient:g}\"")
+        template = None
+    blocks = _vary_blocks(data.get("vary", []), where, problems)
+    keys: List[str] = []
+    for block in blocks:
+        for key in block[0]:
+            if key in keys:
+                problems.append(f"{where}: vary: {key!r} is varied by two [[vary]] tables; vary each key once")
+            else:
+                keys.append(key)
+    if template is not None:
+        for match in _NAME_FIELD.finditer(template):
+            if match.group(1) not in keys:
+                problems.append(f"{where}: name: {{{match.group(1)}}} is not a swept key; must be one of "
+                                + (", ".join(keys) or "(none)"))
+    base = _base(data, folder, where, build, problems)
+    if problems:
+        raise SpecError(problems)
+    cases: List[Case] = []
+    names: Dict[str, Dict[str, Any]] = {}
+    for combo in itertools.product(*(rows for _, rows in blocks)):
+        values: Dict[str, Any] = {}
+        for row in combo:
+            values.update(row)
+        values = {k: values[k] for k in keys}
+        cid = case_id(values)
+        name = _name(template, values, cid, where, problems)
+        if name is None:
+            continue
+        if name in names:
+            if names[name] != values:
+                problems.append(f"{where}: name: two cases are named {name!r} ({_show(names[name])} and "
+                                f"{_show(values)}); the template must tell every case apart")
+            else:
+                problems.append(f"{where}: vary: the case {_show(values)} comes twice; list each value once")
+            continue
+        names[name] = values
+        try:
+            scenario = base.changed([(scenario_key(k), v) for k, v in values.items()],
+                                    source=f"{where}: case {name}")
+        except ScenarioError as exc:
+            problems.extend(exc.problems)
+            continue
+        cases.append(Case(name=name, id=cid, values=values, scenario=scenario))
+    if problems:
+        raise SpecError(problems)
+    return Sweep(path=path, description=description, base=base, keys=tuple(keys), cases=tuple(cases),
+                 base_fingerprint=fingerprint(base))
+
+
+def _show(values: Mapping[str, Any]) -> str:
+    return ", ".join(f"{k} = {v!r}" for k, v in values.items()) or "the base"
+
+
+def _base(data, folder: Path, where: str, build: bool, problems: List[str]) -> Optional[Scenario]:
+    """The base scenario with the spec's [experiment] and [parameters] applied."""
+    name = data.get("base")
+    if not isinstance(name, str) or not name:
+        problems.append(f"{where}: base: {'missing' if name is None else repr(name) + ' is not a file name'}; "
+                        "must be the base scenario's file, relative to the spec")
+        return None
+    path = (folder / name).resolve()
+    try:
+        base = load(path, build=build)
+    except ScenarioError as exc:
+        problems.extend(f"{where}: base: {p}" for p in exc.problems)
+        return None
+    changes = []
+    for table in ("experiment", "parameters"):
+        given = data.get(table, {})
+        if not isinstance(given, dict):
+            problems.append(f"{where}: {table}: must be a table of values applied to every case")
+            continue
+        for key, value in _flat(given):
+            changes.append((f"{table}.{key}", value))
+    if changes:
+        try:
+            base = base.changed(changes, source=f"{where}: [experiment]/[parameters]")
+        except ScenarioError as exc:
+            problems.extend(exc.problems)
+            return None
+    return base
+
+
+def _flat(table: Mapping, prefix: str = "", stop: Callable[[Mapping], bool] = lambda t: False):
+    """Nested TOML tables as dotted keys (``plant.m_patient = 1`` and ``"plant.m_patient" = 1`` alike)."""
+    out = []
+    for k, v in table.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, dict) and not stop(v):
+            out.extend(_flat(v, name + ".", stop))
+        else:
+            out.append((name, v))
+    return out
+
+
+def _vary_blocks(vary, where: str, problems: List[str]) -> List[Tuple[List[str], List[Dict[str, Any]]]]:
+    """Each [[vary]] table as (its keys, its rows of values); the cases are their product."""
+    if isinstance(vary, dict):
+        vary = [vary]
+    if not isinstance(vary, list):
+        problems.append(f"{where}: vary: must be an array of tables ([[vary]])")
+        return []
+    blocks = []
+    for i, block in enumerate(vary):
+        at = f"{where}: vary[{i}]"
+        if not isinstance(block, dict):
+            problems.append(f"{at}: must be a table with one of {', '.join(VARY_KINDS)}")
+            continue
+        kinds = [k for k in VARY_KINDS if k in block]
+        if len(kinds) != 1:
+            problems.append(f"{at}: {'has ' + ' and '.join(kinds) if kinds else 'says nothing to vary'}; "
+                            f"must have exactly one of {', '.join(VARY_KINDS)}")
+            continue
+        kind = kinds[0]
+        allowed = {"values": ("values", "key"), "grid": ("grid",), "zip": ("zip",),
+                   "random": ("random", "samples", "seed")}[kind]
+        for key in block:
+            if key not in allowed:
+                problems.append(f"{at}.{key}: not a key of a {kind!r} table; must be one of {', '.join(allowed)}")
+        got = {"values": _values_block, "grid": _grid_block, "zip": _zip_block, "random": _random_block}[kind](
+            block, at, problems)
+        if got is not None:
+            blocks.append(got)
+    return blocks
+
+
+def _list_of_values(values, at: str, problems: List[str]) -> Optional[list]:
+    if not isinstance(values, list) or not values:
+        problems.append(f"{at}: {values!r} is not allowed; must be a non-empty array of values")
+        return None
+    bad = [v for v in values if isinstance(v, (dict, list))]
+    if bad:
+        problems.append(f"{at}: {bad[0]!r} is not a value; must be numbers, strings or booleans")
+        return None
+    return values
+
+
+def _values_block(block, at, problems):
+    key = block.get("key")
+    if not isinstance(key, str) or "." not in key:
+        problems.append(f"{at}.key: {key!r} is not allowed; must be \"component.parameter\" (or experiment.KEY)")
+        return None
+    values = _list_of_values(block["values"], f"{at}.values", problems)
+    return None if values is None else ([key], [{key: v} for v in values])
+
+
+def _grid_block(block, at, problems):
+    table = block["grid"]
+    if not isinstance(table, dict) or not table:
+        problems.append(f"{at}.grid: must be a table of arrays, key -> values")
+        return None
+    lists = {}
+    for key, values in _flat(table):
+        got = _list_of_values(values, f"{at}.grid.{key}", problems)
+        if got is not None:
+            lists[key] = got
+    if len(lists) != len(_flat(table)):
+        return None
+    keys = list(lists)
+    return keys, [dict(zip(keys, combo)) for combo in itertools.product(*lists.values())]
+
+
+def _zip_block(block, at, problems):
+    table = block["zip"]
+    if not isinstance(table, dict) or not table:
+        problems.append(f"{at}.zip: must be a table of arrays of one length, key -> values")
+        return None
+    lists = {}
+    for key, values in _flat(table):
+        got = _list_of_values(values, f"{at}.zip.{key}", problems)
+        if got is not None:
+            lists[key] = got
+    if len(lists) != len(_flat(table)):
+        return None
+    lengths = {k: len(v) for k, v in lists.items()}
+    if len(set(lengths.values())) != 1:
+        problems.append(f"{at}.zip: the arrays vary together and must be of one length; they have "
+                        + ", ".join(f"{k}: {n}" for k, n in lengths.items()))
+        return None
+    keys = list(lists)
+    return keys, [dict(zip(keys, row)) for row in zip(*lists.values())]
+
+
+def _random_block(block, at, problems):
+    samples, seed = block.get("samples"), block.get("seed")
+    ok = True
+    if not isinstance(samples, int) or isinstance(samples, bool) or samples < 1:
+        problems.append(f"{at}.samples: {samples!r} is not allowed; must be a positive integer")
+        ok = False
+    if not isinstance(seed, int) or isinstance(seed, bool):
+        problems.append(f"{at}.seed: {seed!r} is not allowed; must be an integer (the same seed, the same samples)")
+        ok = False
+    table = block["random"]
+    if not isinstance(table, dict) or not table:
+        problems.append(f"{at}.random: must be a table, key -> {{distribution = ..., ...}}")
+        return None
+    dists = _flat(table, stop=lambda t: "distribution" in t)
+    checked = []
+    for key, dist in dists:
+        got = _distribution(dist, f"{at}.random.{key}", problems)
+        if got is None:
+            ok = False
+        checked.append((key, got))
+    if not ok:
+        return None
+    rng = random.Random(seed)
+    rows = []
+    for _ in range(samples):
+        rows.append({key: draw(rng) for key, draw in checked})
+    return [k for k, _ in checked], rows
+
+
+def _finite(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _distribution(dist, at: str, problems: List[str]) -> Optional[Callable[[random.Random], Any]]:
+    """A draw(rng) function for one distribution table, or None (its problems added)."""
+    if not isinstance(dist, dict):
+        problems.append(f"{at}: {dist!r} is not allowed; must be a table with a distribution, one of "
+                        + ", ".join(DISTRIBUTIONS))
+        return None
+    name = dist.get("distribution")
+    if name not in DISTRIBUTIONS:
+        problems.append(f"{at}.distribution: {name!r} is not allowed; must be one of " + ", ".join(DISTRIBUTIONS))
+        return None
+    required, optional = DISTRIBUTIONS[name]
+    n = len(problems)
+    for key in dist:
+        if key != "distribution" and key not in required + optional:
+            problems.append(f"{at}.{key}: not a key of {name!r}; must be one of " + ", ".join(required + optional))
+    for key in required:
+        if key not in dist:
+            problems.append(f"{at}.{key}: missing; {name!r} needs " + ", ".join(required))
+    if len(problems) > n:
+        return None
+    if name == "choice":
+        values = _list_of_values(dist["values"], f"{at}.values", problems)
+        weights = dist.get("weights")
+        if weights is not None and (not isinstance(weights, list) or values is None or len(weights) != len(values)
+                                    or not all(_finite(w) and w >= 0 for w in weights) or not sum(weights) > 0):
+            problems.append(f"{at}.weights: {weights!r} is not allowed; must be one non-negative number per value, "
+                            "not all zero")
+            return None
+        if values is None:
+            return None
+        return lambda rng: rng.choices(values, weights=weights)[0]
+    for key in required:
+        if not _finite(dist[key]):
+            problems.append(f"{at}.{key}: {dist[key]!r} is not allowed; must be a finite number")
+    if "round" in dist and (not isinstance(dist["round"], int) or isinstance(dist["round"], bool)):
+        problems.append(f"{at}.round: {dist['round']!r} is not allowed; must be an integer number of decimals")
+    if len(problems) > n:
+        return None
+    if "std" in dist and dist["std"] <= 0:
+        problems.append(f"{at}.std: {dist['std']!r} is not allowed; must be positive")
+    if "low" in dist and dist["low"] >= dist["high"]:
+        problems.append(f"{at}.low: {dist['low']!r} is not below high = {dist['high']!r}; must be")
+    if len(problems) > n:
+        return None
+    digits = dist.get("round")
+
+    def rounded(x: float) -> float:
+        return round(x, digits) if digits is not None else x
+
+    if name == "uniform":
+        lo, hi = float(dist["low"]), float(dist["high"])
+        return lambda rng: rounded(rng.uniform(lo, hi))
+    mean, std = float(dist["mean"]), float(dist["std"])
+    if name == "normal":
+        return lambda rng: rounded(rng.gauss(mean, std))
+    lo, hi = float(dist["low"]), float(dist["high"])
+
+    def truncated(rng: random.Random) -> float:
+        for _ in range(_TRUNCATED_TRIES):  # rejection: a draw outside [low, high] is drawn again
+            x = rng.gauss(mean, std)
+            if lo <= x <= hi:
+                return rounded(x)
+        raise SpecError([f"{at}: no draw of {_TRUNCATED_TRIES} fell within [low, high]; widen the bounds"])
+
+    return truncated
+
+
+def _name(template: Optional[str], values: Mapping[str, Any], cid: str, where: str,
+          problems: List[str]) -> Optional[str]:
+    """The case's name from the template (``{key}`` or ``{key:format}``), else ``case-<id>``."""
+    if template is None:
+        return f"case-{cid}"
+
+    def field_text(match):
+        value = values[match.group(1)]
+        spec = match.group(2) or ""
+        return format(value, spec) if spec else str(value)
+
+    try:
+        name = _NAME_FIELD.sub(field_text, template)
+    except (ValueError, TypeError) as exc:
+        problems.append(f"{where}: name: {template!r} cannot format {_show(values)} ({exc})")
+        return None
+    if not _SAFE_NAME.match(name):
+        problems.append(f"{where}: name: {name!r} (case {_show(values)}) is not a folder name; must be letters, "
+                        "digits and . _ - + =")
+        return None
+    return name
+
+
+def fingerprint(base: Scenario) -> str:
+    """sha256 of what the base scenario runs: its data (the path aside) and its FMUs' contents."""
+    data = base.as_dict()
+    data.pop("path", None)
+    data["fmus"] = {c.name: sha256_file(c.fmu) for c in base.system.components}
+    return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode("utf-8")).hexdigest()
+
+
+# --- one case on a worker --------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CaseRun:
+    """What a worker gets for one case: the scenario value and the digest of every file it reads."""
+
+    name: str
+    scenario: Scenario
+    files: Mapping[str, str]  # absolute path -> sha256
+
+
+@dataclass(frozen=True)
+class CaseOutput:
+    """What comes back: the result (partial when failed), the metrics (ok only), the error."""
+
+    status: str
+    result: Any
+    metrics: Optional[Dict[str, Any]]
+    error: Optional[str] = None
+
+
+def files_of(scenario: Scenario) -> Dict[str, str]:
+    """Every file a run of the scenario reads (the FMUs, the models' file parameters) -> sha256."""
+    paths = []
+    for comp in scenario.system.components:
+        paths.append(Path(comp.fmu))
+        model = MODELS.get(fmu_info(comp.fmu).model_name)
+        if model is None:
+            continue
+        for var in model.INTERFACE.parameters:
+            value = scenario.parameters.get(comp.name, {}).get(var.name)
+            if var.file and isinstance(value, str) and value.strip():
+                paths.append(Path(value))
+    return {str(p): _digest(p) for p in paths}
+
+
+_DIGESTS: Dict[Tuple[str, int, int], str] = {}  # (path, size, mtime_ns) -> sha256, in each process
+
+
+def _digest(path: Path) -> str:
+    st = path.stat()
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    if key not in _DIGESTS:
+        _DIGESTS[key] = sha256_file(path)
+    return _DIGESTS[key]
+
+
+def run_case(case: CaseRun) -> CaseOutput:
+    """Run one case where this is called (a worker): check its files, simulate, compute the
+    metrics; a failed run comes back with its partial result and its error."""
+    for path, sha in case.files.items():
+        try:
+            got = _digest(Path(path))
+        except OSError as exc:
+            raise FileNotFoundError(f"{path}: not found on this worker ({exc.strerror or exc}); a worker needs the "
+                                    "FMUs and table files at the same paths as the client (docs/sweeps.md)") from None
+        if got != sha:
+            raise ValueError(f"{path}: differs on this worker (sha256 {got[:12]}, the client's {sha[:12]}); "
+                             "the workers must see the client's files (docs/sweeps.md)")
+    try:
+        outcome = run_scenario(case.scenario, out_dir=None, plot=False, build=False)
+    except RunError as exc:
+        return CaseOutput(FAILED, exc.result, None, f"RunError: {exc}")
+    return CaseOutput(OK, outcome.result, outcome.metrics.to_dict())
+
+
+# --- the sweep -------------------------------------------------------------------------------
+
+
+def _manifest(sw: Sweep) -> Dict[str, Any]:
+    return {"spec": str(sw.path) if sw.path else None, "base_fingerprint": sw.base_fingerprint,
+            "keys": list(sw.keys), "cases": {c.name: {"id": c.id, "values": c.values} for c in sw.cases}}
+
+
+def check_results_folder(sw: Sweep, out: Path) -> None:
+    """Refuse a folder that holds another sweep's results: a different base, or a case of its
+    results that the spec no longer makes with the same values. A spec with more cases is fine."""
+    path = out / MANIFEST
+    if not path.is_file():
+        if (out / CASES_DIR).exists():
+            raise ResultsFolderError([f"{out}: holds {CASES_DIR}/ but no {MANIFEST}; not the results of a sweep "
+                                      "this command can resume; use another --out"])
+        return
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ResultsFolderError([f"{path}: cannot be read ({exc}); use another --out"]) from None
+    problems = []
+    if old.get("base_fingerprint") != sw.base_fingerprint:
+        problems.append(f"{path}: the base scenario (or its FMUs) differs from the one these results were run "
+                        "with; run the changed spec into another --out")
+    new = {c.name: c.id for c in sw.cases}
+    for name, entry in old.get("cases", {}).items():
+        if name not in new:
+            problems.append(f"{path}: case {name}: in the results but not made by the spec; "
+                            "a spec may add cases, not drop or change them; use another --out")
+        elif new[name] != entry.get("id"):
+            problems.append(f"{path}: case {name}: its values changed ({_show(entry.get('values', {}))} before, "
+                            f"{_show(sw.case(name).values)} now); use another --out")
+    if problems:
+        raise ResultsFolderError(problems)
+
+
+def _row(case: Case, status: str, error: Optional[str], wall_time: Optional[float],
+         metrics: Optional[Mapping[str, Any]]) -> Dict[str, Any]:
+    row = {"case": case.name, "id": case.id, "status": status, "error": error, "wall_time_s": wall_time}
+    row.update(case.values)
+    row.update({m: (metrics or {}).get(m) for m in METRICS})
+    return row
+
+
+def _done_row(case: Case, out: Path) -> Optional[Dict[str, Any]]:
+    """The row of a case already done in ``out`` (ok, same id), else None."""
+    try:
+        row = json.loads((out / CASES_DIR / case.name / CASE_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return row if row.get("status") == OK and row.get("id") == case.id else None
+
+
+def write_case(case: Case, got: JobResult, out: Path) -> Dict[str, Any]:
+    """Write one case's folder from what came back (case.json last: it marks the case done)."""
+    folder = out / CASES_DIR / case.name
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / CASE_FILE).unlink(missing_ok=True)
+    output: Optional[CaseOutput] = got.value if got.ok else None
+    if output is not None and output.result is not None:
+        write_results(output.result, folder)
+    if output is not None and output.status == OK:
+        write_metrics(folder, case.scenario, _metrics.Metrics(**output.metrics))
+        row = _row(case, OK, None, got.wall_time, output.metrics)
+    else:
+        (folder / "metrics.json").unlink(missing_ok=True)
+        error = output.error if output is not None else got.error
+        row = _row(case, FAILED, error, got.wall_time, None)
+    atomic_write(folder / CASE_FILE, json.dumps(row, indent=2, sort_keys=True, default=str) + "\n")
+    return row
+
+
+def table_of(sw: Sweep, rows: Mapping[str, Dict[str, Any]]):
+    """The pyarrow table of the cases in the spec's order: case, id, status, error, wall time,
+    the swept keys, the metrics."""
+    import pyarrow as pa
+
+    columns = list(ROW_FIXED) + list(sw.keys) + list(METRICS)
+    ordered = [rows[c.name] for c in sw.cases if c.name in rows]
+    return pa.Table.from_pylist([{k: r.get(k) for k in columns} for r in ordered],
+                                schema=None).select(columns) if ordered else pa.table({k: [] for k in columns})
+
+
+def write_table(table, out: Path) -> Dict[str, Path]:
+    """sweep.parquet and sweep.csv in out, each written whole."""
+    import pyarrow.csv as pcsv
+    import pyarrow.parquet as pq
+
+    buf = io.BytesIO()
+    pq.write_table(table, buf)
+    atomic_write(out / TABLE_PARQUET, buf.getvalue())
+    buf = io.BytesIO()
+    pcsv.write_csv(table, buf)
+    atomic_write(out / TABLE_CSV, buf.getvalue())
+    return {"parquet": out / TABLE_PARQUET, "csv": out / TABLE_CSV}
+
+
+def plot_sweep(table, keys: Sequence[str], metrics: Sequence[str], folder: Path) -> Path:
+    """``<metric>.png`` in folder for every metric with a number in some row: the metric against
+    each swept key (one panel per key; a key of strings or booleans on a categorical axis)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in table.to_pylist() if r["status"] == OK]
+    folder.mkdir(parents=True, exist_ok=True)
+    keys = [k for k in keys if len({repr(r[k]) for r in rows}) > 1] or list(keys)
+    for metric in metrics:
+        ys = [r[metric] for r in rows]
+        if not keys or not any(_finite(y) for y in ys):
+            continue
+        fig, axes = plt.subplots(1, len(keys), figsize=(4.5 * len(keys), 3.6), squeeze=False)
+        for ax, key in zip(axes[0], keys):
+            xs = [r[key] for r in rows]
+            if all(_finite(x) for x in xs):
+                ax.plot(xs, [y if _finite(y) else float("nan") for y in ys], "o", alpha=0.7)
+            else:
+                labels = sorted({str(x) for x in xs})
+                ax.plot([labels.index(str(x)) for x in xs], [y if _finite(y) else float("nan") for y in ys],
+                        "o", alpha=0.7)
+                ax.set_xticks(range(len(labels)), labels)
+            ax.set_xlabel(key)
+            ax.set_ylabel(metric)
+            ax.grid(True, alpha=0.3)
+        fig.suptitle(f"{metric}, {len(rows)} cases")
+        fig.tight_layout()
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=90)
+        plt.close(fig)
+        atomic_write(folder / f"{metric}.png", buf.getvalue())
+    return folder
+
+
+@dataclass
+class SweepReport:
+    """What a sweep did: the table, the cases run now and skipped, the failed ones, the files."""
+
+    table: Any
+    ran: List[str]
+    skipped: List[str]
+    failed: List[str]
+    files: Dict[str, Path]
+
+
+def run_sweep(spec, out_dir, workers: Optional[int] = None, scheduler: Optional[str] = None,
+              plot: bool = False, progress: bool = True,
+              case_function: Callable[[CaseRun], CaseOutput] = run_case) -> SweepReport:
+    """Expand the spec, refuse a folder of another sweep's results, run the cases not done yet
+    (``case_function`` runs one on a worker), write their folders and the table."""
+    sw = load_spec(spec)
+    out = Path(out_dir).resolve()
+    check_output_folder(out)
+    check_results_folder(sw, out)
+    old = {}
+    if (out / MANIFEST).is_file():
+        old = json.loads((out / MANIFEST).read_text(encoding="utf-8")).get("cases", {})
+    manifest = _manifest(sw)
+    manifest["cases"] = {**old, **manifest["cases"]}
+    atomic_write(out / MANIFEST, json.dumps(manifest, indent=2, default=str) + "\n")
+    rows: Dict[str, Dict[str, Any]] = {}
+    todo: List[Case] = []
+    for case in sw.cases:
+        row = _done_row(case, out)
+        if row is not None:
+            rows[case.name] = row
+        else:
+            todo.append(case)
+    skipped = [c.name for c in sw.cases if c.name in rows]
+    by_name = {c.name: c for c in todo}
+    jobs = [Job(c.name, CaseRun(c.name, c.scenario, files_of(c.scenario))) for c in todo]
+
+    def on_result(got: JobResult) -> None:
+        rows[got.key] = write_case(by_name[got.key], got, out)
+
+    try:
+        run_jobs(case_function, jobs, on_result, workers=workers, scheduler=scheduler,
+                 scratch_dir=out / SCRATCH, label="cases", progress=progress)
+    finally:
+        table = table_of(sw, rows)
+        files = write_table(table, out)
+    if plot:
+        files["plots"] = plot_sweep(table, sw.keys, METRICS, out / "plots")
+    failed = [r["case"] for r in table.to_pylist() if r["status"] != OK]
+    return SweepReport(table=table, ran=[c.name for c in todo], skipped=skipped, failed=failed, files=files)
+
+
+def sweep(spec_path_or_value, out_dir, workers: Optional[int] = None, scheduler: Optional[str] = None):
+    """Run a sweep (see :func:`run_sweep`) and return its table (a pyarrow.Table; ``.to_pandas()``)."""
+    return run_sweep(spec_path_or_value, out_dir, workers=workers, scheduler=scheduler).table
