@@ -37,7 +37,7 @@ from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Seque
 
 from orchestrator import RunError, Scenario
 from orchestrator.errors import ConfigError, ScenarioError
-from orchestrator.executor import DONE, Job, JobResult, run_jobs
+from orchestrator.executor import Job, JobResult, check_address, run_jobs
 from orchestrator.files import atomic_write, sha256_file
 from orchestrator.results import write_results
 from orchestrator.system import fmu_info
@@ -689,6 +689,8 @@ def run_sweep(spec, out_dir, workers: Optional[int] = None, scheduler: Optional[
               case_function: Callable[[CaseRun], CaseOutput] = run_case) -> SweepReport:
     """Expand the spec, refuse a folder of another sweep's results, run the cases not done yet
     (``case_function`` runs one on a worker), write their folders and the table."""
+    if scheduler is not None:
+        check_address(scheduler)
     sw = load_spec(spec)
     out = Path(out_dir).resolve()
     check_output_folder(out)
@@ -716,7 +718,8 @@ def run_sweep(spec, out_dir, workers: Optional[int] = None, scheduler: Optional[
 
     try:
         run_jobs(case_function, jobs, on_result, workers=workers, scheduler=scheduler,
-                 scratch_dir=out / SCRATCH, label="cases", progress=progress)
+                 scratch_dir=out / SCRATCH, label="cases", progress=progress,
+                 is_failure=lambda output: getattr(output, "status", OK) != OK)
     finally:
         table = table_of(sw, rows)
         files = write_table(table, out)

@@ -209,7 +209,7 @@ class Executor:
         from distributed import Client, LocalCluster
 
         if self.scheduler is not None:
-            _check_address(self.scheduler)
+            check_address(self.scheduler)
             try:
                 self.client = Client(self.scheduler, timeout="10s", set_as_default=False)
             except (OSError, TimeoutError) as exc:
@@ -246,9 +246,13 @@ class Executor:
 
     # --- the jobs --------------------------------------------------------------------------
 
-    def run(self, fn: Callable[[Any], Any], jobs: Iterable[Job], label: str = "jobs",
-            progress: bool = True) -> Iterator[JobResult]:
-        """Submit every job, then yield their results as they complete (see the module docstring)."""
+    def run(self, fn: Callable[[Any], Any], jobs: Iterable[Job], label: str = "jobs", progress: bool = True,
+            is_failure: Optional[Callable[[Any], bool]] = None) -> Iterator[JobResult]:
+        """Submit every job, then yield their results as they complete (see the module docstring).
+
+        is_failure: tells a value the function returned that the progress counts as failed
+        (a job that failed but returns what it has, e.g. a run's partial result).
+        """
         from distributed import as_completed
 
         jobs = list(jobs)
@@ -271,7 +275,7 @@ class Executor:
                     exc = fut.exception()
                     result = JobResult(key, FAILED, error=f"{type(exc).__name__}: {exc}")
                 fut.release()
-                bar.update(result.ok)
+                bar.update(result.ok and not (is_failure is not None and is_failure(result.value)))
                 yield result
         finally:
             for fut in futures:  # the client left early (an error, an interruption): cancel the rest
@@ -279,7 +283,8 @@ class Executor:
             bar.close()
 
 
-def _check_address(address: str) -> None:
+def check_address(address: str) -> None:
+    """Refuse (SchedulerError) what is not a scheduler's address, ``tcp://HOST:PORT``."""
     scheme, sep, rest = address.partition("://")
     host, colon, port = rest.rpartition(":")
     if not sep or scheme not in ("tcp", "tls") or not colon or not host or not port.isdigit():
@@ -288,16 +293,17 @@ def _check_address(address: str) -> None:
 
 def run_jobs(fn: Callable[[Any], Any], jobs: Iterable[Job], on_result: Callable[[JobResult], None],
              workers: Optional[int] = None, scheduler: Optional[str] = None, scratch_dir=None,
-             label: str = "jobs", progress: bool = True) -> int:
+             label: str = "jobs", progress: bool = True, is_failure: Optional[Callable[[Any], bool]] = None) -> int:
     """Run the jobs (on a local cluster started for them, or on ``scheduler``), calling
-    ``on_result`` on the client for each result as it comes; return the number that failed."""
+    ``on_result`` on the client for each result as it comes; return the number that failed
+    (``is_failure``: see :meth:`Executor.run`)."""
     jobs = list(jobs)
     if not jobs:
         return 0
     failed = 0
     with Executor(workers=min(workers or default_workers(), len(jobs)), scheduler=scheduler,
                   scratch_dir=scratch_dir) as ex:
-        for result in ex.run(fn, jobs, label=label, progress=progress):
-            failed += not result.ok
+        for result in ex.run(fn, jobs, label=label, progress=progress, is_failure=is_failure):
+            failed += not result.ok or (is_failure is not None and bool(is_failure(result.value)))
             on_result(result)
     return failed
