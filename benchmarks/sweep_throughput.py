@@ -1,0 +1,104 @@
+"""Benchmark of sweeps (not a test: it measures and prints, and fails on no time).
+
+    python benchmarks/sweep_throughput.py [--cases 20] [--stop-time 5] [--memory-cases 200]
+
+1. Throughput: the same sweep of ``--cases`` pushes (masses spread over 0..272 kg, the
+   three controller modes, ``--stop-time`` s simulated each) on a local cluster of 1 and
+   then 2 worker processes, in cases per minute, and their ratio. The cluster's start-up is
+   counted apart (it is paid once per sweep).
+2. Memory: the resident memory of one worker process after 20 and after ``--memory-cases``
+   cases (1 s simulated each), read by a job that runs in that worker.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from orchestrator.executor import Executor, Job  # noqa: E402
+
+from liftfmu.provision import ensure_fmus  # noqa: E402
+from liftfmu.sweep import CaseRun, files_of, load_spec, run_case  # noqa: E402
+
+BASE = ROOT / "scenarios" / "sweeps" / "push_base.toml"
+
+
+def spec(n: int, stop_time: float) -> dict:
+    masses = [round(272.0 * i / max(1, n // 3 - 1), 3) for i in range(max(1, n // 3))]
+    extra = n - 3 * len(masses)
+    masses += [round(10.0 + 7.0 * i, 3) for i in range(extra)] if extra > 0 else []
+    return {"base": str(BASE), "experiment": {"stop_time": stop_time},
+            "vary": [{"grid": {"plant.m_patient": masses, "controller.mode": ["off", "linear", "variable"]}}]}
+
+
+def jobs_of(sw, n):
+    cases = list(sw.cases)[:n]
+    return [Job(c.name, CaseRun(c.name, c.scenario, files_of(c.scenario))) for c in cases]
+
+
+def resident_memory(_):
+    import psutil
+
+    return psutil.Process().memory_info().rss
+
+
+def throughput(jobs, workers: int, scratch: Path):
+    t0 = time.perf_counter()
+    with Executor(workers=workers, scratch_dir=scratch) as ex:
+        t1 = time.perf_counter()
+        results = list(ex.run(run_case, jobs, label=f"{workers} worker(s)", progress=False))
+        t2 = time.perf_counter()
+    failed = sum(1 for r in results if not r.ok or r.value.status != "ok")
+    return t1 - t0, t2 - t1, failed
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", type=int, default=20)
+    ap.add_argument("--stop-time", type=float, default=5.0)
+    ap.add_argument("--memory-cases", type=int, default=200)
+    args = ap.parse_args(argv)
+    ensure_fmus(quiet=True)
+    with tempfile.TemporaryDirectory(prefix="sweep-bench-") as tmp:
+        scratch = Path(tmp) / ".dask"
+        sw = load_spec(spec(args.cases, args.stop_time))
+        jobs = jobs_of(sw, args.cases)
+        print(f"throughput: {len(jobs)} cases of {args.stop_time:g} s simulated, {os.cpu_count()} cores")
+        rates = {}
+        for workers in (1, 2):
+            start, wall, failed = throughput(jobs, workers, scratch)
+            rates[workers] = len(jobs) / wall * 60.0
+            print(f"  {workers} worker(s): {rates[workers]:.1f} cases/min ({wall:.1f} s for the cases, "
+                  f"cluster start {start:.1f} s, {failed} failed)")
+        print(f"  ratio 2 workers / 1 worker: {rates[2] / rates[1]:.2f}")
+        if args.memory_cases:
+            msw = load_spec(spec(args.memory_cases, 1.0))
+            mjobs = jobs_of(msw, args.memory_cases)
+            print(f"memory: one worker, {len(mjobs)} cases of 1 s simulated")
+            with Executor(workers=1, scratch_dir=scratch) as ex:
+                marks = {}
+                done = 0
+                for chunk_end in sorted({min(20, len(mjobs)), len(mjobs)}):
+                    chunk = mjobs[done:chunk_end]
+                    list(ex.run(run_case, chunk, label="memory", progress=False))
+                    done = chunk_end
+                    rss = list(ex.run(resident_memory, [Job(f"rss-{done}", None)], label="rss", progress=False))
+                    marks[done] = rss[0].value
+                    print(f"  after {done} cases: {marks[done] / 2**20:.1f} MiB resident")
+                if len(marks) == 2:
+                    a, b = sorted(marks)
+                    print(f"  growth from {a} to {b} cases: {(marks[b] - marks[a]) / 2**20:+.1f} MiB")
+    return 0
+
+
+if __name__ == "__main__":
+    code = main()
+    sys.stdout.flush()
+    os._exit(code)  # skip the interpreter's finalization once FMUs were loaded (liftfmu.slaves.pythonfmu_compat)
