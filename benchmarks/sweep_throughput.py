@@ -1,6 +1,6 @@
 """Benchmark of sweeps (not a test: it measures and prints, and fails on no time).
 
-    python benchmarks/sweep_throughput.py [--cases 20] [--stop-time 5] [--memory-cases 200]
+    python benchmarks/sweep_throughput.py [--cases 20] [--stop-time 5] [--memory-cases 200] [--repeat 2]
 
 1. Throughput: the same sweep of ``--cases`` pushes (masses spread over 0..272 kg, the
    three controller modes, ``--stop-time`` s simulated each) on a local cluster of 1 and
@@ -64,6 +64,7 @@ def main(argv=None) -> int:
     ap.add_argument("--cases", type=int, default=20)
     ap.add_argument("--stop-time", type=float, default=5.0)
     ap.add_argument("--memory-cases", type=int, default=200)
+    ap.add_argument("--repeat", type=int, default=2, help="sweeps of each worker count, alternated; the best kept")
     args = ap.parse_args(argv)
     ensure_fmus(quiet=True)
     with tempfile.TemporaryDirectory(prefix="sweep-bench-") as tmp:
@@ -71,12 +72,15 @@ def main(argv=None) -> int:
         sw = load_spec(spec(args.cases, args.stop_time))
         jobs = jobs_of(sw, args.cases)
         print(f"throughput: {len(jobs)} cases of {args.stop_time:g} s simulated, {os.cpu_count()} cores")
-        rates = {}
-        for workers in (1, 2):
-            start, wall, failed = throughput(jobs, workers, scratch)
-            rates[workers] = len(jobs) / wall * 60.0
-            print(f"  {workers} worker(s): {rates[workers]:.1f} cases/min ({wall:.1f} s for the cases, "
-                  f"cluster start {start:.1f} s, {failed} failed)")
+        rates = {1: 0.0, 2: 0.0}
+        for attempt in range(args.repeat):  # alternated, so that a busy moment of the machine hits both
+            for workers in (1, 2):
+                start, wall, failed = throughput(jobs, workers, scratch)
+                rate = len(jobs) / wall * 60.0
+                rates[workers] = max(rates[workers], rate)
+                print(f"  {workers} worker(s): {rate:.1f} cases/min ({wall:.1f} s for the cases, "
+                      f"cluster start {start:.1f} s, {failed} failed)")
+        print(f"  best: 1 worker {rates[1]:.1f} cases/min, 2 workers {rates[2]:.1f} cases/min")
         print(f"  ratio 2 workers / 1 worker: {rates[2] / rates[1]:.2f}")
         if args.memory_cases:
             msw = load_spec(spec(args.memory_cases, 1.0))

@@ -618,8 +618,14 @@ def table_of(sw: Sweep, rows: Mapping[str, Dict[str, Any]]):
 
     columns = list(ROW_FIXED) + list(sw.keys) + list(METRICS)
     ordered = [rows[c.name] for c in sw.cases if c.name in rows]
-    return pa.Table.from_pylist([{k: r.get(k) for k in columns} for r in ordered],
-                                schema=None).select(columns) if ordered else pa.table({k: [] for k in columns})
+    arrays = {}
+    for k in columns:
+        values = [r.get(k) for r in ordered]
+        try:
+            arrays[k] = pa.array(values)
+        except (pa.ArrowInvalid, pa.ArrowTypeError):  # a key of mixed kinds (numbers and text): as text
+            arrays[k] = pa.array([None if v is None else str(v) for v in values])
+    return pa.table(arrays)
 
 
 def write_table(table, out: Path) -> Dict[str, Path]:
