@@ -126,7 +126,8 @@ def controller_do_step_times(fmu_dir: Path, steps: int = 20000) -> Dict[str, flo
             continue
         md = read_model_description(str(path))
         vr = {v.name: v.valueReference for v in md.modelVariables}
-        slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+        unzipped = extract(str(path))  # removed once the instance is freed (the library unloaded)
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
                           modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
         slave.instantiate()
         slave.setupExperiment(startTime=0.0)
@@ -144,6 +145,7 @@ def controller_do_step_times(fmu_dir: Path, steps: int = 20000) -> Dict[str, flo
         out[name] = (time.perf_counter() - t0) / steps
         slave.terminate()
         slave.freeInstance()
+        shutil.rmtree(unzipped, ignore_errors=True)
     return out
 
 
