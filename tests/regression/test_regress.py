@@ -209,7 +209,7 @@ def test_reference_file_readers_name_the_line():
     good = parse_csv('"time","y"\n0.0,1\n0.5,2\n', "r.csv")
     assert good.dtype.names == ("time", "y") and good["y"].tolist() == [1.0, 2.0]
     for text, problem in [
-        ('"t","y"\n0,1\n1,2\n', "r.csv: line 1: the first column is 't'; must be \"time\""),
+        ('"t","y"\n0,1\n1,2\n', "r.csv: line 1: the first column is 't'; must be 'time'"),
         ('"time","y"\n0,1\n', "r.csv: 1 data row(s); at least 2 are needed"),
         ('"time","y"\n0,1\n0,2\n', "r.csv: line 3: time 0.0 does not increase"),
         ('"time","y"\n0,1\n1,nan\n', "r.csv: line 3: a value is not finite"),
