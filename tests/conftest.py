@@ -1,9 +1,12 @@
 """Shared fixtures: the FMUs are built once per test session, into a temporary folder.
 
 The temporary directory of the session (and of every process it starts) is a folder of
-its own, ``<system temp>/liftfmu-tests-<uid>/``: pytest's base folder lives there, and at
-the end of the session nothing else may. Whatever a test or a command left there (an
-extracted FMU, an engine's scratch folder) is listed and fails the session.
+its own, ``<system temp>/liftfmu-tests-<uid>/session-<pid>/``: pytest's base folder lives
+there, and at the end of the session nothing else may. Whatever a test or a command left
+there (an extracted FMU, an engine's scratch folder) is listed and fails the session. A
+session that passed removes its folder; a failed one keeps pytest's base folder there for
+inspection (removed by the next session once its process is gone). Sessions running at
+the same time on one machine each have their own.
 """
 
 import os
@@ -18,8 +21,19 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-SESSION_TMP = Path(tempfile.gettempdir()) / f"liftfmu-tests-{os.getuid()}"
+SESSIONS = Path(tempfile.gettempdir()) / f"liftfmu-tests-{os.getuid()}"
+SESSION_TMP = SESSIONS / f"session-{os.getpid()}"
 PYTEST_BASE = "pytest-of-"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _remove_leftovers() -> None:
@@ -29,8 +43,11 @@ def _remove_leftovers() -> None:
 
 
 def _private_temporary_directory() -> None:
-    SESSION_TMP.mkdir(exist_ok=True)
-    _remove_leftovers()  # what an earlier, interrupted session left
+    SESSION_TMP.mkdir(parents=True, exist_ok=True)
+    for old in SESSIONS.glob("session-*"):  # the folders of earlier sessions whose process is gone
+        pid = old.name.split("-", 1)[1]
+        if old != SESSION_TMP and (not pid.isdigit() or not _alive(int(pid))):
+            shutil.rmtree(old, ignore_errors=True)
     os.environ["TMPDIR"] = str(SESSION_TMP)
     tempfile.tempdir = None  # tempfile reads TMPDIR again
 
@@ -70,6 +87,8 @@ def pytest_sessionfinish(session, exitstatus):
         if exitstatus == 0:
             exitstatus = session.exitstatus = 1
         _remove_leftovers()  # reported: the temporary directory is left as it was
+    if exitstatus == 0 and not hasattr(session.config, "workerinput"):
+        shutil.rmtree(SESSION_TMP, ignore_errors=True)  # passed: nothing to inspect
     session.config._liftfmu_exit_status = int(exitstatus)
 
 
