@@ -60,7 +60,15 @@ PUSHES = [s for s in SETTINGS if s.startswith(("push15_", "push30_"))]
 PUSHES_ON = [s for s in PUSHES if s in MOTOR_ON]
 PUSHES_OFF_WITH_PATIENT = [s for s in PUSHES if s not in MOTOR_ON and SETTINGS[s]["plant.m_patient"] >= 80.0]
 START_OFF = ["start_off_m80", "start_off_m130", "start_off_m180"]
-TRANSFERS_ON = ["transfer_linear", "transfer_variable", "default"]
+# The closed-loop caregiver (operator.profile = "closed_loop") pushes as hard as it takes, up to
+# operator.F_max = 100 N, to move the lift to its target: the handle force comes out of the
+# simulation, so the force claims can fail there. The other motor-on scenarios prescribe the
+# handle force (a 15 or 30 N step, a 20 N ramp, a table of at most 30 N): on them "less than
+# 20 N starts the lift" and "driving force under 65 N" are the scenario's own numbers, true by
+# construction, and they are not counted as checks of the claims.
+CLOSED_LOOP_ON = sorted(s for s in MOTOR_ON if SETTINGS[s].get("operator.profile") == "closed_loop")
+PRESCRIBED_ON = sorted(s for s in MOTOR_ON if s not in CLOSED_LOOP_ON)
+TRANSFERS_ON = CLOSED_LOOP_ON
 REVERSALS = [s for s in SETTINGS if s.startswith("reversal_")]
 
 
@@ -90,9 +98,28 @@ def paper_speed(mode, force):
 def test_the_suite_covers_the_shipped_scenarios():
     """The selections below are not empty: a renamed scenario must not silently drop a check."""
     assert len(PUSHES_ON) == 20 and len(PUSHES_OFF_WITH_PATIENT) == 8
-    for stem in START_OFF + TRANSFERS_ON + ["floor_linoleum_linear", "floor_carpet_linear"]:
+    for stem in START_OFF + ["transfer_linear", "transfer_variable", "default", "floor_linoleum_linear", "floor_carpet_linear"]:
         assert stem in SETTINGS, stem
     assert len(REVERSALS) >= 2
+    # the closed-loop cases cover both laws, the paper's heavier patients and carpet
+    cases = {(SETTINGS[s]["controller.mode"], SETTINGS[s]["plant.m_patient"], SETTINGS[s].get("plant.floor", "linoleum"))
+             for s in CLOSED_LOOP_ON}
+    for mode in ("linear", "variable"):
+        for mass, floor in ((130.0, "linoleum"), (180.0, "linoleum"), (272.0, "linoleum"), (130.0, "carpet")):
+            assert (mode, mass, floor) in cases, (mode, mass, floor)
+    assert "default" in CLOSED_LOOP_ON and "transfer_off" not in CLOSED_LOOP_ON
+
+
+def test_the_closed_loop_caregiver_may_push_harder_than_the_claims_allow():
+    """The force claims are not true by construction on the closed-loop cases: the caregiver's force
+    limit is above both the 20 N and the ISO 10535 65 N, and none of them prescribes a force."""
+    from liftfmu.models import operator
+
+    f_max = operator.INTERFACE.defaults()["F_max"]
+    assert f_max > M.ISO10535_DRIVING_FORCE > MOTORIZED_STARTING_FORCE
+    for stem in CLOSED_LOOP_ON:
+        assert SETTINGS[stem].get("operator.F_max", f_max) == f_max, stem
+        assert "operator.F_step" not in SETTINGS[stem], stem
 
 
 def test_the_paper_speeds_are_the_numbers_it_gives():
@@ -126,14 +153,20 @@ def test_every_shipped_scenario_runs_to_its_stop_time(shipped_runs, stem):
 
 # -- starting and driving force -----------------------------------------------------------------
 
-@pytest.mark.parametrize("stem", MOTOR_ON)
+# The two claims are checked on the closed-loop cases only (CLOSED_LOOP_ON): on the prescribed
+# pushes the handle force is set by the scenario (at most 30 N), so both would hold whatever the
+# model did. What can fail there, that the lift starts and keeps moving, is checked below.
+@pytest.mark.parametrize("stem", CLOSED_LOOP_ON)
 def test_with_the_motor_on_less_than_20_N_starts_the_lift(shipped_runs, stem):
     m = shipped_runs[stem].metrics
     assert m.started, f"{stem}: the lift never moved"
     assert m.starting_force < MOTORIZED_STARTING_FORCE, f"{stem}: starting force {m.starting_force:.1f} N"
+    # later in the transfer the caregiver pushes harder than 20 N: nothing caps the force at the start
+    peak = float(np.max(np.abs(shipped_runs[stem].result.signals["operator.F_user"])))
+    assert peak > MOTORIZED_STARTING_FORCE, f"{stem}: the caregiver never pushed more than {peak:.1f} N"
 
 
-@pytest.mark.parametrize("stem", MOTOR_ON)
+@pytest.mark.parametrize("stem", CLOSED_LOOP_ON)
 def test_with_the_motor_on_the_lift_passes_iso_10535(shipped_runs, stem):
     m = shipped_runs[stem].metrics
     assert m.starting_force <= M.ISO10535_STARTING_FORCE == 160.0
@@ -141,6 +174,14 @@ def test_with_the_motor_on_the_lift_passes_iso_10535(shipped_runs, stem):
     assert m.peak_driving_force is not None, f"{stem}: no driving phase"
     assert m.peak_driving_force <= M.ISO10535_DRIVING_FORCE == 65.0, f"{stem}: {m.peak_driving_force:.1f} N"
     assert m.iso10535_driving_pass
+
+
+@pytest.mark.parametrize("stem", PRESCRIBED_ON)
+def test_with_the_motor_on_a_prescribed_push_starts_the_lift_and_keeps_it_moving(shipped_runs, stem):
+    m = shipped_runs[stem].metrics
+    assert m.started, f"{stem}: the lift never moved"
+    assert m.peak_driving_force is not None, f"{stem}: no driving phase"
+    assert m.iso10535_starting_pass and m.iso10535_driving_pass
 
 
 @pytest.mark.parametrize("stem", START_OFF)
@@ -222,7 +263,20 @@ def test_a_transfer_reaches_the_3_m_target_without_overshoot(shipped_runs, stem)
     assert abs(x_end - TARGET_X) <= M.TARGET_TOLERANCE
 
 
-@pytest.mark.parametrize("stem", TRANSFERS_ON)
+# Measured (this commit): a_v = 0.665 m/s^2 at the end of transfer_linear_carpet. On carpet the
+# rolling resistance is 135 N (130 kg patient); with the linear law the motor stops driving when
+# the caregiver starts to brake (t = 7.0 s, v = 0.28 m/s) and the carpet stops the lift within
+# 0.4 s (0.91 m/s^2). The patient keeps swinging at 0.084 rad in the paper's undamped sling (the
+# variable law on carpet leaves 0.009 rad), which holds the running a_v at 0.7 to 0.9 m/s^2 for
+# the 17 s at rest. The paper measured its transfers on a hard floor; nothing is tuned for carpet.
+COMFORT_NOT_MET = {
+    "transfer_linear_carpet": "a_v = 0.665 m/s^2 > 0.315: carpet stops the lift abruptly, the undamped sling swings on",
+}
+
+
+@pytest.mark.parametrize("stem", [
+    pytest.param(s, marks=pytest.mark.xfail(reason=COMFORT_NOT_MET[s], strict=True)) if s in COMFORT_NOT_MET else s
+    for s in TRANSFERS_ON])
 def test_a_motorized_transfer_is_comfortable_by_iso_2631(shipped_runs, stem):
     m = shipped_runs[stem].metrics
     assert m.a_v is not None
