@@ -137,6 +137,7 @@ class FmuInstance:
         self.multiple = multiple
         self.fmu: Optional[fmi2.FMU2Slave] = None
         self.instantiated = False
+        self.reused = False  # taken from an InstancePool, instantiated by an earlier run: reset, not instantiated
         self.can_terminate = False
         self.failed = False  # returned fmi2Error or fmi2Fatal: no terminate
         self.fatal = False  # returned fmi2Fatal (it, or another instance of its FMU): no call at all
@@ -242,6 +243,18 @@ class FmuInstance:
         return None
 
     # -- teardown -----------------------------------------------------------------------
+    def release(self):
+        """Terminate (where FMI allows it) and hand over the FMU2Slave, still instantiated, for
+        another run (``InstancePool``); this object no longer holds it."""
+        if self.can_terminate and not self.failed:
+            try:
+                self.call("fmi2Terminate", self.fmu.terminate)
+            except CallFailed:
+                self.close()
+                raise
+        fmu, self.fmu = self.fmu, None
+        return fmu
+
     def close(self) -> None:
         """Terminate (where FMI allows it) and free the instance, then unload the library.
 

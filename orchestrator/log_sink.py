@@ -21,25 +21,20 @@ class LogSink:
     (never garbage-collected) that routes each message by the callbacks'
     componentEnvironment to the sink of its run, and prints messages of other fmpy users
     as fmpy would.
+
+    callbacks: the callbacks struct to collect the messages of (``callbacks_struct()``):
+    one that instances kept from run to run were instantiated with (an
+    ``InstancePool``'s), so that each run's sink gets their messages; by default a
+    struct of this sink's own.
     """
 
-    def __init__(self, is_generic: Optional[Callable[[str], bool]] = None):
+    def __init__(self, is_generic: Optional[Callable[[str], bool]] = None, callbacks=None):
         self.is_generic = is_generic
         self.records: List[LogRecord] = []
         self.last: Dict[str, str] = {}  # per instance: the most telling message (see add)
         self._last_status: Dict[str, int] = {}
-        self.token = next(_tokens)
-        cb = fmi2.fmi2CallbackFunctions()
-        cb.logger = _LOGGER
-        cb.allocateMemory = _ALLOCATE
-        cb.freeMemory = _FREE
-        cb.componentEnvironment = self.token
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(ctypes.byref(cb))
-        except Exception:  # no native proxy on this platform: messages arrive unformatted
-            pass
-        self.callbacks = cb
+        self.callbacks = callbacks if callbacks is not None else callbacks_struct()
+        self.token = self.callbacks.componentEnvironment
 
     def __enter__(self) -> "LogSink":
         _sinks[self.token] = self
@@ -62,6 +57,23 @@ class LogSink:
 
 _sinks: Dict[int, LogSink] = {}
 _tokens = iter(range(1, 1 << 62))
+
+
+def callbacks_struct() -> fmi2.fmi2CallbackFunctions:
+    """A new fmi2CallbackFunctions whose messages go to the sink entered with it (its
+    componentEnvironment is a token of its own). The caller keeps it alive as long as any
+    instance instantiated with it."""
+    cb = fmi2.fmi2CallbackFunctions()
+    cb.logger = _LOGGER
+    cb.allocateMemory = _ALLOCATE
+    cb.freeMemory = _FREE
+    cb.componentEnvironment = next(_tokens)
+    try:
+        from fmpy.logging import addLoggerProxy
+        addLoggerProxy(ctypes.byref(cb))
+    except Exception:  # no native proxy on this platform: messages arrive unformatted
+        pass
+    return cb
 
 
 def _dispatch(env, instance, status, category, message):

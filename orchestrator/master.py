@@ -10,7 +10,9 @@
   interval, passed on to the user's observers);
 - the log sink (``log_sink.LogSink``: the FMUs' messages, used with ``with``).
 
-``simulate(scenario)`` builds an ``Execution`` and runs it. Every FMI status is checked;
+``simulate(scenario)`` builds an ``Execution`` and runs it. ``simulate(scenario,
+pool=pool)`` runs it on the instances an :class:`InstancePool` keeps from run to run
+(many runs in one process: a sweep's worker), each FMU extracted once. Every FMI status is checked;
 an error, a fatal status or a non-finite Real stops the run with a RunError naming the
 component, the variable, the time and the FMU's last log line. Every instance is freed
 (and terminated where FMI allows it) on every path.
@@ -31,7 +33,7 @@ from .algorithm import FixedStepAlgorithm
 from .errors import RunError
 from .files import sha256_file
 from .instance import CTYPE, CallFailed, FmuInstance, start_value
-from .log_sink import LogSink
+from .log_sink import LogSink, callbacks_struct
 from .recorder import Recorder
 from .results import Result, write_results
 from .scenario import Scenario
@@ -52,11 +54,15 @@ class Execution:
     0 to the stop time, events and recorded rows included; no setup nor teardown) and
     ``loop_cpu_s`` the process's CPU time in it (``time.process_time``: what other
     processes of a shared machine do not inflate).
+    pool: an :class:`InstancePool` to take the instances from and give them back to
+    (None: extract the FMUs and instantiate for this run alone, freeing all after it).
     """
 
     def __init__(self, scenario: Scenario, observers: Iterable[Any] = (),
-                 generic_log_message: Optional[Callable[[str], bool]] = None, instrument=None):
+                 generic_log_message: Optional[Callable[[str], bool]] = None, instrument=None,
+                 pool: Optional["InstancePool"] = None):
         self.scenario = scenario
+        self.pool = pool
         self.observers = list(observers)
         self.generic_log_message = generic_log_message
         self.instrument = instrument
@@ -77,10 +83,11 @@ class Execution:
         recorder: Optional[Recorder] = None
         steps_done = 0
         error: Optional[RunError] = None
-        workdir = tempfile.mkdtemp(prefix="orchestrator-")
-        with LogSink(self.generic_log_message) as logs:
+        pool = self.pool
+        workdir = tempfile.mkdtemp(prefix="orchestrator-") if pool is None else None
+        with LogSink(self.generic_log_message, callbacks=pool.callbacks if pool else None) as logs:
             try:
-                self._load_instances(workdir)
+                self._load_instances(workdir, fmus)
                 schedule = EventSchedule(scenario.events, self.instances, dt)
                 recorder = self._wire(names, kinds, schedule)
                 self._initialise(logs)
@@ -100,8 +107,9 @@ class Execution:
             except RunError as e:
                 error = e
             finally:
-                close_error = self._close_all()
-                shutil.rmtree(workdir, ignore_errors=True)
+                close_error = self._close_all(fmus)
+                if workdir is not None:
+                    shutil.rmtree(workdir, ignore_errors=True)
                 if close_error is not None and error is None:
                     error = RunError(close_error, time=N * dt)
             records = tuple(logs.records)
@@ -124,18 +132,29 @@ class Execution:
             fmus[comp.name] = {"path": str(comp.fmu), "sha256": sha_by_path[comp.fmu]}
         return fmus
 
-    def _load_instances(self, workdir: str) -> None:
-        """Extract each FMU once; one instance per component, in stepping order."""
+    def _load_instances(self, workdir: Optional[str], fmus: Dict[str, Dict[str, str]]) -> None:
+        """Extract each FMU once (into workdir, or the pool's folder); one instance per
+        component, in stepping order: the pool's instance of that FMU and component when it
+        has one (instantiated, to be reset), else a new one."""
         system = self.scenario.system
+        pool = self.pool
         unzipped: Dict[Path, str] = {}
         for comp in system.components:
-            if comp.fmu not in unzipped:
+            if comp.fmu in unzipped:
+                continue
+            if pool is not None:
+                unzipped[comp.fmu] = pool.unzipdir(comp.fmu, fmus[comp.name]["sha256"])
+            else:
                 unzipped[comp.fmu] = fmpy.extract(str(comp.fmu),
                                                   unzipdir=os.path.join(workdir, str(len(unzipped))))
         for name in system.order:
             comp = system.component(name)
-            self.instances[name] = FmuInstance(name, system.info(name), unzipped[comp.fmu],
-                                               self.scenario.rates.get(name, comp.step_multiple))
+            inst = FmuInstance(name, system.info(name), unzipped[comp.fmu],
+                               self.scenario.rates.get(name, comp.step_multiple))
+            if pool is not None:
+                inst.fmu = pool.take(_pool_key(comp.fmu, fmus[name]["sha256"], name))
+                inst.instantiated = inst.reused = inst.fmu is not None
+            self.instances[name] = inst
 
     def _wire(self, names: List[str], kinds: Dict[str, str], schedule: EventSchedule) -> Recorder:
         """Resolve once what each instance reads and sets; return the recorder."""
@@ -187,16 +206,25 @@ class Execution:
         """Instantiate and initialise every instance, in order."""
         exp = self.scenario.experiment
         for sl in self.instances.values():
-            try:
-                sl.load()
-            except Exception as e:
-                raise RunError(f"cannot load the FMU: {e}", component=sl.name, time=0.0) from None
-            try:
-                sl.fmu.instantiate(callbacks=logs.callbacks, loggingOn=True)
-            except Exception as e:
-                raise RunError(f"fmi2Instantiate failed: {e}", component=sl.name, time=0.0,
-                               last_log=logs.last.get(sl.name)) from None
-            sl.instantiated = True
+            if sl.reused:  # FMI 2.0, 4.2.4: after fmi2Reset the instance is as after fmi2Instantiate
+                try:
+                    sl.call("fmi2Reset", sl.fmu.reset)
+                except CallFailed:
+                    if sl.fatal:
+                        raise
+                    sl.close()  # an instance that cannot reset: a new one from the folder extracted
+                    sl.reused = sl.instantiated = sl.failed = False
+            if not sl.reused:
+                try:
+                    sl.load()
+                except Exception as e:
+                    raise RunError(f"cannot load the FMU: {e}", component=sl.name, time=0.0) from None
+                try:
+                    sl.fmu.instantiate(callbacks=logs.callbacks, loggingOn=True)
+                except Exception as e:
+                    raise RunError(f"fmi2Instantiate failed: {e}", component=sl.name, time=0.0,
+                                   last_log=logs.last.get(sl.name)) from None
+                sl.instantiated = True
             sl.call("fmi2SetupExperiment", sl.fmu.setupExperiment, None, 0.0, exp.n_steps * exp.step)
             sl.call("fmi2EnterInitializationMode", sl.fmu.enterInitializationMode)
             params = self.scenario.parameters.get(sl.name)
@@ -211,9 +239,12 @@ class Execution:
             if bad:
                 raise CallFailed(sl, "a Real is not finite after initialisation", bad)
 
-    def _close_all(self) -> Optional[str]:
+    def _close_all(self, fmus: Dict[str, Dict[str, str]]) -> Optional[str]:
         """Free every instance (an instance that failed to instantiate is not freed); after
-        fmi2Fatal no instance of that FMU is called again. A message if freeing failed."""
+        fmi2Fatal no instance of that FMU is called again. With a pool, an instance that
+        returned no error is terminated (where FMI allows it) and given back to the pool
+        instead; one that returned fmi2Error or fmi2Fatal is never reused.
+        A message if freeing failed."""
         instances = list(self.instances.values())
         fatal_fmus = {sl.info.path for sl in instances if sl.fatal}
         for sl in instances:
@@ -222,14 +253,107 @@ class Execution:
         errors = []
         for sl in instances:
             try:
-                sl.close()
+                if self.pool is not None and sl.instantiated and not (sl.failed or sl.fatal):
+                    key = _pool_key(self.scenario.system.component(sl.name).fmu, fmus[sl.name]["sha256"], sl.name)
+                    self.pool.give(key, sl.release())
+                else:
+                    sl.close()
             except Exception as e:  # report, but keep freeing the others
                 errors.append(f"{sl.name}: {e}")
         return "freeing the instances failed: " + "; ".join(errors) if errors else None
 
 
+def _pool_key(fmu: Path, sha256: str, component: str):
+    return (str(fmu), sha256, component)
+
+
+class InstancePool:
+    """FMU instances kept from run to run in one process (the worker of a sweep), so that
+    a run does not pay the start-up of every FMU again: the extraction of its archive, the
+    loading of its binary, fmi2Instantiate (for a pythonfmu FMU, the embedded interpreter
+    importing the slave's module).
+
+    - Each FMU (by path and content: a rebuilt FMU is another) is extracted once, into a
+      folder of the pool's own (under the process's temporary directory, TMPDIR).
+    - The instances are keyed by FMU and component name (the instance name). After a run
+      the execution terminates each instance that returned no error and gives it back;
+      the next run of that FMU and component takes it and calls **fmi2Reset**, which
+      FMI 2.0 (section 4.2.4) defines as putting the instance back in the state after
+      fmi2Instantiate: the execution then calls fmi2SetupExperiment, enters
+      initialisation mode and sets every parameter of its scenario, exactly as on a new
+      instance. pythonfmu 0.7's fmi2Reset works (it builds the slave's Python object
+      again: every attribute back at its constructor's value), and so does the native
+      controller's (start values set again, its state zeroed); a run on reset instances
+      gives a signals.csv byte-identical to a fresh run's (tests/sweeps/test_reuse.py).
+    - An instance that returned fmi2Error or fmi2Fatal is not reused: it is freed as
+      after any run (after fmi2Fatal left alone, FMI 2.0 allowing no further call), and
+      the next run of that FMU and component instantiates a new one from the folder
+      already extracted. So does a run whose fmi2Reset fails.
+    - ``close()`` frees every instance kept and removes the extracted folders; call it
+      when the process is done with the pool (a context manager does).
+
+    The instances are instantiated with the pool's callbacks struct (``callbacks``),
+    whose messages go to each run's log sink in turn. One run at a time per pool: the
+    FMU binaries hold process-wide state.
+    """
+
+    def __init__(self):
+        self.callbacks = callbacks_struct()
+        self._folder: Optional[str] = None
+        self._unzipped: Dict[tuple, str] = {}
+        self._idle: Dict[tuple, Any] = {}
+        self.runs_reused = 0  # instances taken from the pool (each reset once)
+
+    def __enter__(self) -> "InstancePool":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def unzipdir(self, fmu: Path, sha256: str) -> str:
+        """The folder the FMU (of this content) is extracted to, extracting it the first time."""
+        key = (str(fmu), sha256)
+        if key not in self._unzipped:
+            if self._folder is None:
+                self._folder = tempfile.mkdtemp(prefix="orchestrator-pool-")
+            self._unzipped[key] = fmpy.extract(str(fmu), unzipdir=os.path.join(self._folder, str(len(self._unzipped))))
+        return self._unzipped[key]
+
+    def take(self, key) -> Any:
+        """The instantiated FMU2Slave kept for (FMU path, sha256, component), removed from the pool; or None."""
+        slave = self._idle.pop(key, None)
+        if slave is not None:
+            self.runs_reused += 1
+        return slave
+
+    def give(self, key, slave) -> None:
+        """Keep an instantiated (and terminated) FMU2Slave for the next run of that FMU and component."""
+        old = self._idle.pop(key, None)
+        if old is not None:
+            _free(old)
+        self._idle[key] = slave
+
+    def close(self) -> None:
+        """Free every instance kept, remove the extracted FMUs."""
+        idle, self._idle = self._idle, {}
+        for slave in idle.values():
+            _free(slave)
+        self._unzipped.clear()
+        if self._folder is not None:
+            shutil.rmtree(self._folder, ignore_errors=True)
+            self._folder = None
+
+
+def _free(slave) -> None:
+    try:
+        slave.freeInstance()  # frees the instance, then unloads the library
+    except Exception:  # freeing one must not keep the others alive
+        pass
+
+
 def simulate(scenario: Scenario, out_dir=None, observers: Iterable[Any] = (),
-             generic_log_message: Optional[Callable[[str], bool]] = None) -> Result:
+             generic_log_message: Optional[Callable[[str], bool]] = None,
+             pool: Optional[InstancePool] = None) -> Result:
     """Run a scenario; return its Result (and write it to out_dir when given).
 
     observers: objects with any of ``start(names)``, ``sample(t, values)`` (at every
@@ -238,10 +362,13 @@ def simulate(scenario: Scenario, out_dir=None, observers: Iterable[Any] = (),
     an FMU framework logs after the FMU's own error, which a RunError should not show
     instead of that error (``last_log``).
 
+    pool: an :class:`InstancePool` whose instances the run takes and gives back (None:
+    new instances, freed after the run); the result is the same either way.
+
     A run that fails raises RunError (with ``.result`` holding what was recorded, the
     logs included), after writing the incomplete result to out_dir when given.
     """
-    result = Execution(scenario, observers, generic_log_message).run()
+    result = Execution(scenario, observers, generic_log_message, pool=pool).run()
     if out_dir is not None:
         write_results(result, out_dir)
     if result.error is not None:
