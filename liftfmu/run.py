@@ -200,11 +200,13 @@ def write_metrics(out_dir, scenario: Scenario, metrics: _metrics.Metrics) -> Pat
 
 
 def run_scenario(path, out_dir=None, plot: bool = True, build: bool = True,
-                 overrides: Sequence[str] = ()) -> Outcome:
+                 overrides: Sequence[str] = (), pool=None) -> Outcome:
     """Validate and run one scenario; write signals.csv, metrics.json, run.json and plot.png to out_dir.
 
     path: a scenario file, or a Scenario already loaded (e.g. changed by its ``with_*`` methods).
     overrides: ``"component.parameter=value"`` items (``liftfmu run --set``).
+    pool: an ``orchestrator.InstancePool`` whose instances the run reuses (many runs in one
+    process: a sweep's worker); None: new instances for this run.
     Raises ScenarioCheckError (bad scenario) or orchestrator.RunError (a failed run;
     its incomplete results are written to out_dir first).
     """
@@ -218,7 +220,7 @@ def run_scenario(path, out_dir=None, plot: bool = True, build: bool = True,
     if out is not None:
         check_output_folder(out)
     try:
-        result = simulate(scenario, out_dir=out, generic_log_message=is_generic_error_line)
+        result = simulate(scenario, out_dir=out, generic_log_message=is_generic_error_line, pool=pool)
     except RunError:
         if out is not None:  # what an earlier run left there no longer describes this folder
             for stale in ("metrics.json", "plot.png"):

@@ -23,6 +23,7 @@ worker checks them before it runs: a missing or different file fails that case, 
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import io
 import itertools
@@ -35,7 +36,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
-from orchestrator import RunError, Scenario
+from orchestrator import InstancePool, RunError, Scenario
 from orchestrator.errors import ConfigError, ScenarioError
 from orchestrator.executor import Job, JobResult, check_address, run_jobs
 from orchestrator.files import atomic_write, sha256_file
@@ -519,9 +520,34 @@ def _digest(path: Path) -> str:
     return _DIGESTS[key]
 
 
+_POOL: Optional[InstancePool] = None  # this process's instances, kept from case to case
+
+
+def worker_pool() -> InstancePool:
+    """This process's InstancePool (a worker's), made at its first case and closed (every
+    instance freed, the extracted FMUs removed) when the process ends."""
+    global _POOL
+    if _POOL is None:
+        _POOL = InstancePool()
+        atexit.register(_POOL.close)
+    return _POOL
+
+
 def run_case(case: CaseRun) -> CaseOutput:
-    """Run one case where this is called (a worker): check its files, simulate, compute the
-    metrics; a failed run comes back with its partial result and its error."""
+    """Run one case where this is called (a worker) on the worker's instances, kept from case
+    to case (:func:`worker_pool`: each FMU extracted once, each instance reset between
+    cases): check its files, simulate, compute the metrics; a failed run comes back with its
+    partial result and its error. The result is that of a run on new instances, bit for bit."""
+    return _run_case(case, worker_pool())
+
+
+def run_case_fresh(case: CaseRun) -> CaseOutput:
+    """:func:`run_case` on new instances, extracted and freed for this case alone (what a case
+    costs without reuse: benchmarks/sweep_throughput.py)."""
+    return _run_case(case, None)
+
+
+def _run_case(case: CaseRun, pool: Optional[InstancePool]) -> CaseOutput:
     for path, sha in case.files.items():
         try:
             got = _digest(Path(path))
@@ -532,7 +558,7 @@ def run_case(case: CaseRun) -> CaseOutput:
             raise ValueError(f"{path}: differs on this worker (sha256 {got[:12]}, the client's {sha[:12]}); "
                              "the workers must see the client's files (docs/sweeps.md)")
     try:
-        outcome = run_scenario(case.scenario, out_dir=None, plot=False, build=False)
+        outcome = run_scenario(case.scenario, out_dir=None, plot=False, build=False, pool=pool)
     except RunError as exc:
         return CaseOutput(FAILED, exc.result, None, f"RunError: {exc}")
     return CaseOutput(OK, outcome.result, outcome.metrics.to_dict())

@@ -11,14 +11,14 @@ It knows nothing about the models it runs: any co-simulation FMUs and connection
 """
 
 from .errors import ConfigError, RunError, ScenarioError, SystemFileError
-from .master import simulate
+from .master import InstancePool, simulate
 from .results import LogRecord, Result, write_results
 from .scenario import Event, Experiment, Scenario, load_scenario
 from .values import check_value
 from .system import Component, Connection, FmuInfo, System, VariableInfo, fmu_info, load_system
 
 __all__ = [
-    "load_system", "load_scenario", "simulate", "write_results",
+    "load_system", "load_scenario", "simulate", "InstancePool", "write_results",
     "System", "Component", "Connection", "Scenario", "Experiment", "Event", "Result", "LogRecord",
     "FmuInfo", "VariableInfo", "fmu_info", "check_value",
     "ConfigError", "ScenarioError", "SystemFileError", "RunError",
