@@ -8,7 +8,9 @@
 
 Cases (see ``orchestrator/references.py`` for the files, ``orchestrator/compare.py`` for the two criteria):
 
-- ``scenarios/<name>``: ``scenarios/<name>.toml`` run by the orchestrator; the reference
+- ``scenarios/<name>``: ``scenarios/<name>.toml``, or the case <name> of a sweep spec of
+  :data:`SWEEP_SPECS` (the 30 pushes of ``scenarios/sweeps/pushes.toml``,
+  ``scenarios/push30_linear_m130``), run by the orchestrator; the reference
   holds :data:`SCENARIO_SIGNALS` every :data:`SCENARIO_REF_EVERY`-th recorded row
   (50 ms for the shipped scenarios' 10 ms output interval).
 - ``fmus/<Name>``: the FMU alone in fmpy, its inputs recorded from the system run of
@@ -38,8 +40,11 @@ from .build import DEFAULT_FMU_DIR
 from .catalog import python_fmus
 from .provision import REFERENCE_DIR, build, ensure_fmus
 from .run import SCENARIO_DIR, load, model_check, shipped_scenarios
+from .sweep import CASE_SEPARATOR, load_case, spec_cases, split_case
 
 PLOT_DIR = Path("results") / "regress"
+# sweep specs whose cases are regression cases too, each under its name (scenarios/push30_linear_m130)
+SWEEP_SPECS = (SCENARIO_DIR / "sweeps" / "pushes.toml",)
 SOURCE_SCENARIO = "default"
 SCENARIO_REF_EVERY = 5  # a reference row every 5 recorded rows: 50 ms at the 10 ms output interval
 FMU_STEP = 0.01  # the communication step of the FMU cases: the source scenario's output interval
@@ -60,13 +65,30 @@ SCENARIO_SIGNALS = (
 )
 
 def _load(path):
+    """A case's scenario: a scenario file, or ``SPEC.toml#NAME``, a case of a sweep spec."""
+    if split_case(path) is not None:
+        return load_case(path, build=False)
     return load(path, build=False)
 
 
+def scenario_sources() -> List[tuple]:
+    """(name, path) of every shipped scenario case, sorted by name: the scenario files (their
+    stems) and the cases of the SWEEP_SPECS (path ``SPEC.toml#NAME``)."""
+    found = [(p.stem, p) for p, _ in shipped_scenarios(SCENARIO_DIR)]
+    for spec in SWEEP_SPECS:
+        found += [(c.name, Path(f"{spec}{CASE_SEPARATOR}{c.name}")) for c in _cases_of(spec)]
+    return sorted(found, key=lambda item: item[0])
+
+
+def _cases_of(spec: Path):
+    return spec_cases(spec, build=False)
+
+
 def cases(fmu_dir: Path = DEFAULT_FMU_DIR) -> list:
-    """Every regression case: the shipped scenarios, then the FMUs of the table (in its order)."""
-    out = [rg.ScenarioCase(name=f"scenarios/{p.stem}", stem=p.stem, path=p, loader=_load, signals=SCENARIO_SIGNALS,
-                           ref_every=SCENARIO_REF_EVERY) for p, _ in shipped_scenarios(SCENARIO_DIR)]
+    """Every regression case: the shipped scenarios (files and the cases of the sweep specs, by
+    name), then the FMUs of the table (in its order)."""
+    out = [rg.ScenarioCase(name=f"scenarios/{stem}", stem=stem, path=p, loader=_load, signals=SCENARIO_SIGNALS,
+                           ref_every=SCENARIO_REF_EVERY) for stem, p in scenario_sources()]
     for entry in python_fmus():
         out.append(rg.FmuCase(name=f"fmus/{entry.name}", stem=entry.name, component=entry.component,
                               fmu=Path(fmu_dir) / entry.file_name, signals=entry.reference_signals,

@@ -24,6 +24,7 @@ worker checks them before it runs: a missing or different file fails that case, 
 from __future__ import annotations
 
 import atexit
+import functools
 import hashlib
 import io
 import itertools
@@ -470,6 +471,53 @@ def fingerprint(base: Scenario) -> str:
     data.pop("path", None)
     data["fmus"] = {c.name: sha256_file(c.fmu) for c in base.system.components}
     return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode("utf-8")).hexdigest()
+
+
+# --- one case of a spec, alone ---------------------------------------------------------------
+
+CASE_SEPARATOR = "#"  # SPEC.toml#NAME: the case NAME of the spec SPEC.toml
+
+
+def split_case(ref) -> Optional[Tuple[Path, str]]:
+    """(spec file, case name) of ``SPEC.toml#NAME``; None for anything else (a scenario file)."""
+    text = str(ref)
+    spec, sep, name = text.rpartition(CASE_SEPARATOR)
+    if not sep or not spec.endswith(".toml") or not name:
+        return None
+    return Path(spec), name
+
+
+@functools.lru_cache(maxsize=16)
+def _spec_of(path: str, mtime_ns: int, build: bool) -> Sweep:
+    return load_spec(path, build=build)
+
+
+def spec_cases(spec, build: bool = True) -> Tuple[Case, ...]:
+    """The cases of a spec file, expanded once per process while the file is unchanged."""
+    path = Path(spec).resolve()
+    try:
+        mtime = path.stat().st_mtime_ns
+    except OSError as exc:
+        raise SpecError([f"{path}: no such file ({exc.strerror or exc})"]) from None
+    return _spec_of(str(path), mtime, build).cases
+
+
+def load_case(ref, build: bool = True) -> Scenario:
+    """The scenario value of one case of a spec, ``SPEC.toml#NAME`` (``liftfmu run
+    scenarios/sweeps/pushes.toml#push30_linear_m130``), validated as every case of the spec
+    is; SpecError (exit 2) naming the spec's cases when it has no such case. The expanded
+    spec is kept per process while its file is unchanged (a regression loads its cases often)."""
+    found = split_case(ref)
+    if found is None:
+        raise SpecError([f"{ref}: not a case of a spec; must be SPEC.toml{CASE_SEPARATOR}CASE"])
+    spec, name = found
+    cases = {c.name: c for c in spec_cases(spec, build)}
+    names = list(cases)
+    if name not in names:
+        shown = ", ".join(names[:6]) + (", ..." if len(names) > 6 else "")
+        raise SpecError([f"{spec.resolve()}: has no case {name!r}; its cases are {shown} "
+                         f"(`liftfmu sweep {spec} --dry-run` lists them)"])
+    return cases[name].scenario
 
 
 # --- one case on a worker --------------------------------------------------------------------

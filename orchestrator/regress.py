@@ -15,6 +15,7 @@ Generic: it knows cases, signals and files, nothing of what the FMUs model.
 from __future__ import annotations
 
 import fnmatch
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
@@ -22,6 +23,7 @@ from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Seque
 import fmpy
 import numpy as np
 
+from .executor import Job, JobResult, run_jobs
 from .compare import DEFAULT_RTOL, SignalCheck, compare, plot_check
 from .errors import ConfigError, listing, suggest
 from .formats.crosscheck import opt_text, read_csv, read_opt, structured, structured_csv_text
@@ -276,17 +278,29 @@ def _work(factory, name: str, mode: str, overrides, payload):
         return "failed", f"{type(exc).__name__}: {exc}"
 
 
+def _work_job(job: Tuple[Any, str, str, Any, Any]):
+    """A job of the executor: one case (factory, name, mode, overrides, payload), see ``_work``."""
+    return _work(*job)
+
+
 def _map(factory, jobs: List[Tuple[str, str, Any, Any]], workers: int):
-    """Run jobs (name, mode, overrides, payload) in ``workers`` processes (1: here); results in order."""
+    """Run jobs (name, mode, overrides, payload) on ``workers`` processes (1: here); results in order.
+
+    The processes are a local cluster of :func:`orchestrator.executor.run_jobs` (the
+    executor of sweeps), whose scratch space lies in a temporary folder of this call,
+    removed when it returns (the FMUs loaded in this process stay out of the workers).
+    """
     if workers <= 1 or len(jobs) <= 1:
         return [_work(factory, *job) for job in jobs]
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+    results: Dict[str, Tuple[str, Any]] = {}
 
-    ctx = multiprocessing.get_context("spawn")  # FMUs loaded in this process stay out of the workers
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
-        futures = [pool.submit(_work, factory, *job) for job in jobs]
-        return [f.result() for f in futures]
+    def on_result(got: JobResult) -> None:
+        results[got.key] = got.value if got.ok else ("failed", got.error)
+
+    with tempfile.TemporaryDirectory(prefix="regress-") as scratch:
+        run_jobs(_work_job, [Job(str(i), (factory, *job)) for i, job in enumerate(jobs)], on_result,
+                 workers=workers, scratch_dir=Path(scratch) / "dask", label="cases", progress=False)
+    return [results[str(i)] for i in range(len(jobs))]
 
 
 def check_cases(factory, names: Sequence[str], ref_root: Path, overrides=None, plot_dir: Optional[Path] = None,

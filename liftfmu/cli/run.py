@@ -10,19 +10,22 @@ from orchestrator.errors import EXIT_OK, UsageError
 from ..bench import run_bench
 from ..plot import plot_result
 from ..run import SCENARIO_DIR, run_scenario, shipped_scenarios
+from ..sweep import load_case, split_case
 
 
 def cmd_run(args) -> int:
     path = Path(args.scenario)
-    out = Path(args.out) if args.out else Path("results") / path.stem
+    case = split_case(args.scenario)  # SPEC.toml#NAME: one case of a sweep spec, alone
+    scenario = load_case(args.scenario) if case is not None else path
+    out = Path(args.out) if args.out else Path("results") / (case[1] if case is not None else path.stem)
     try:
-        outcome = run_scenario(path, out_dir=out, plot=not args.no_plot, overrides=args.set)
+        outcome = run_scenario(scenario, out_dir=out, plot=not args.no_plot, overrides=args.set)
     except RunError as exc:
         exc.notes.append(f"partial results kept in {out}/ (signals.incomplete.csv, run.json)")
         raise
     m = outcome.metrics
     r = outcome.result
-    print(f"{path}: ok, {r.simulated_time:g} s simulated in {r.wall_time:.2f} s "
+    print(f"{args.scenario}: ok, {r.simulated_time:g} s simulated in {r.wall_time:.2f} s "
           f"(real-time factor {r.real_time_factor:.1f})")
     print(f"  starting force {m.starting_force:.1f} N (ISO 10535 <= 160 N: "
           f"{'pass' if m.iso10535_starting_pass else 'FAIL'})")
@@ -70,7 +73,9 @@ def cmd_bench(args) -> int:
 
 def register(sub) -> None:
     p = sub.add_parser("run", help="run a scenario: signals.csv, metrics.json, run.json, plot.png")
-    p.add_argument("scenario", metavar="SCENARIO", help="a scenario file (scenarios/*.toml)")
+    p.add_argument("scenario", metavar="SCENARIO",
+                   help="a scenario file (scenarios/*.toml), or one case of a sweep spec, SPEC.toml#CASE "
+                        "(scenarios/sweeps/pushes.toml#push30_linear_m130)")
     p.add_argument("--out", help="output folder (default: results/<scenario name>)")
     p.add_argument("--no-plot", action="store_true", help="do not write plot.png")
     p.add_argument("--set", action="append", default=[], metavar="COMPONENT.PARAMETER=VALUE",

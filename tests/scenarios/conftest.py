@@ -13,13 +13,13 @@ from typing import Dict
 
 import pytest
 
-from scenario_runs import REPEATED, SHIPPED, Failed, run_many
+from scenario_runs import REPEATED, Failed, run_many, shipped_cases
 
 
 @dataclass(frozen=True)
 class Runs:
-    outcomes: Dict[str, object]  # scenario stem -> liftfmu.run.Outcome (or Failed)
-    dirs: Dict[str, Path]  # scenario stem -> its result folder
+    outcomes: Dict[str, object]  # case name (a scenario file's stem, a push case's name) -> liftfmu.run.Outcome (or Failed)
+    dirs: Dict[str, Path]  # case name -> its result folder
 
     def __getitem__(self, stem):
         outcome = self.outcomes[stem]
@@ -30,7 +30,7 @@ class Runs:
 
 def _run_all(tmp_path_factory, label, stems, algorithm=None) -> Runs:
     base = tmp_path_factory.mktemp(label)
-    by_stem = {p.stem: p for p in SHIPPED}
+    by_stem = shipped_cases()
     jobs, dirs = [], {}
     for stem in stems:
         dirs[stem] = base / stem
@@ -40,14 +40,15 @@ def _run_all(tmp_path_factory, label, stems, algorithm=None) -> Runs:
 
 @pytest.fixture(scope="session")
 def shipped_runs(tmp_path_factory) -> Runs:
-    """Every scenarios/*.toml as shipped (Gauss-Seidel), through run_scenario(path, out_dir, plot=False)."""
-    return _run_all(tmp_path_factory, "gauss_seidel", [p.stem for p in SHIPPED])
+    """Every shipped case (scenarios/*.toml and the cases of scenarios/sweeps/pushes.toml) as shipped
+    (Gauss-Seidel), through run_scenario(scenario, out_dir, plot=False)."""
+    return _run_all(tmp_path_factory, "gauss_seidel", list(shipped_cases()))
 
 
 @pytest.fixture(scope="session")
 def jacobi_runs(tmp_path_factory) -> Runs:
-    """Every shipped scenario again, changed to experiment.algorithm = "jacobi" (Scenario.with_experiment)."""
-    return _run_all(tmp_path_factory, "jacobi", [p.stem for p in SHIPPED], "jacobi")
+    """Every shipped case again, changed to experiment.algorithm = "jacobi" (Scenario.with_experiment)."""
+    return _run_all(tmp_path_factory, "jacobi", list(shipped_cases()), "jacobi")
 
 
 @pytest.fixture(scope="session")

@@ -1,24 +1,29 @@
-"""Helpers of the shipped-scenario suite: run many scenarios on both cores, change scenarios (as values).
+"""Helpers of the shipped-scenario suite: the shipped cases, run many on both cores, change scenarios (as values).
 
-Kept out of conftest.py so that the worker processes (spawned, not forked: fmpy and
+The shipped cases are the scenario files (``SHIPPED``, scenarios/*.toml) and the cases of
+the shipped sweep spec (``PUSH_SPEC``, scenarios/sweeps/pushes.toml: push15_off_m0 ...
+push30_variable_m272): :func:`shipped_cases` gives them all as scenario values by name.
+
+Kept out of conftest.py so that the worker processes (of orchestrator.executor, the
+executor of sweeps and of ``liftfmu regress``: spawned, not forked, since fmpy and
 pythonfmu hold native state that a fork would share) can import ``run_one``.
 """
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
+import functools
+import tempfile
 from pathlib import Path
-from typing import Dict, Iterable, Mapping, Optional, Tuple
+from typing import Any, Dict, Iterable, Mapping, Optional, Tuple
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO_DIR = ROOT / "scenarios"
 SHIPPED_SYSTEM = SCENARIO_DIR / "systems" / "floor_lift.toml"
-SHIPPED = sorted(SCENARIO_DIR.glob("*.toml"))
+SHIPPED = sorted(SCENARIO_DIR.glob("*.toml"))  # the scenario files
+PUSH_SPEC = SCENARIO_DIR / "sweeps" / "pushes.toml"  # the shipped sweep: 30 cases, named as the push files were
 # Scenarios run twice (Gauss-Seidel) to show that a run is byte-identical when repeated: one of
 # each kind (closed loop, constant push, variable law, stick-slip start, table profile, floor).
-REPEATED = tuple(p.stem for p in SHIPPED)  # every shipped scenario runs twice: byte-identical CSV
+REPEATED = tuple(p.stem for p in SHIPPED)  # every shipped scenario file runs twice: byte-identical CSV
 MAIN_SIGNALS = ("plant.x", "plant.v", "operator.F_user", "controller.F_motor", "sensor.a_v")
 
 
@@ -32,9 +37,28 @@ class Failed:
         return f"{self.path}: {self.error}"
 
 
-def run_one(path: str, out_dir: str, algorithm: Optional[str] = None):
-    """run_scenario(path, out_dir, plot=False) in a worker, with experiment.algorithm changed when
-    ``algorithm`` is given (:func:`with_algorithm`); the Outcome pickles back whole.
+@functools.lru_cache(maxsize=None)
+def shipped_cases() -> Dict[str, Any]:
+    """{name: Scenario} of every shipped case, validated as ``liftfmu run`` loads them (the
+    FMUs built first when stale): the scenario files by stem, then the cases of PUSH_SPEC by
+    their names (``push30_linear_m130``)."""
+    from liftfmu.run import load
+    from liftfmu.sweep import load_spec
+
+    cases = {p.stem: load(p) for p in SHIPPED}
+    cases.update((c.name, c.scenario) for c in load_spec(PUSH_SPEC).cases)
+    return cases
+
+
+def flat_parameters(scenario) -> Dict[str, Any]:
+    """A scenario's parameters as {"component.parameter": value}."""
+    return {f"{comp}.{name}": value for comp, values in scenario.parameters.items() for name, value in values.items()}
+
+
+def run_one(job: Tuple[Any, str, Optional[str]]):
+    """run_scenario(scenario, out_dir, plot=False) in a worker, for job = (a scenario path or
+    value, out dir, algorithm), with experiment.algorithm changed when ``algorithm`` is given
+    (:func:`with_algorithm`); the Outcome pickles back whole.
 
     build=False: the parent made sure the FMUs are up to date, so two workers never
     rebuild fmus/ at the same time.
@@ -43,34 +67,45 @@ def run_one(path: str, out_dir: str, algorithm: Optional[str] = None):
 
     from liftfmu.run import run_scenario
 
+    scenario, out_dir, algorithm = job
     try:
-        scenario = with_algorithm(Path(path), algorithm) if algorithm else path
+        scenario = with_algorithm(scenario, algorithm) if algorithm else scenario
         return run_scenario(scenario, out_dir=out_dir, plot=False, build=False)
     except Exception as exc:  # reported by the test that needs this run, not by the fixture
         problems = getattr(exc, "problems", None)
         text = "\n".join(problems) if problems else f"{type(exc).__name__}: {exc}"
-        return Failed(path, text + "\n" + traceback.format_exc(limit=3))
+        return Failed(str(getattr(scenario, "path", scenario)), text + "\n" + traceback.format_exc(limit=3))
 
 
-def run_many(jobs: Iterable[Tuple[str, Path, Path]], algorithm: Optional[str] = None) -> Dict[str, object]:
-    """{key: Outcome or Failed} for each (key, scenario path, out dir), on up to two processes
-    (with experiment.algorithm = ``algorithm`` when given)."""
+def run_many(jobs: Iterable[Tuple[str, Any, Path]], algorithm: Optional[str] = None) -> Dict[str, object]:
+    """{key: Outcome or Failed} for each (key, scenario path or value, out dir), on up to two
+    worker processes of orchestrator.executor.run_jobs (with experiment.algorithm =
+    ``algorithm`` when given); the executor's scratch space is removed before this returns."""
+    from orchestrator.executor import Job, run_jobs
+
     from liftfmu.run import ensure_fmus
 
     ensure_fmus(quiet=True)
     jobs = list(jobs)
-    workers = max(1, min(2, os.cpu_count() or 1, len(jobs)))
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        futures = {key: pool.submit(run_one, str(path), str(out), algorithm) for key, path, out in jobs}
-        return {key: f.result() for key, f in futures.items()}
+    out: Dict[str, object] = {}
+
+    def on_result(got) -> None:
+        out[got.key] = got.value if got.ok else Failed(got.key, got.error or "the worker failed")
+
+    with tempfile.TemporaryDirectory(prefix="scenario-runs-") as scratch:
+        run_jobs(run_one, [Job(key, (scenario if not isinstance(scenario, Path) else str(scenario), str(d), algorithm))
+                           for key, scenario, d in jobs],
+                 on_result, workers=2, scratch_dir=Path(scratch) / "dask", label="scenarios", progress=False)
+    return {key: out[key] for key, _, _ in jobs}
 
 
-def with_algorithm(src: Path, algorithm: str):
-    """Scenario ``src`` as liftfmu loads it, with experiment.algorithm changed and everything else
-    kept: a changed scenario, validated again (``Scenario.with_experiment``)."""
+def with_algorithm(src, algorithm: str):
+    """Scenario ``src`` (a file as liftfmu loads it, or a scenario value) with experiment.algorithm
+    changed and everything else kept: a changed scenario, validated again (``Scenario.with_experiment``)."""
     from liftfmu.run import load
 
-    return load(src, build=False).with_experiment(algorithm=algorithm, source=f"algorithm {algorithm}")
+    scenario = load(src, build=False) if isinstance(src, (str, Path)) else src
+    return scenario.with_experiment(algorithm=algorithm, source=f"algorithm {algorithm}")
 
 
 def structured(time, signals: Mapping[str, object], names=MAIN_SIGNALS):
