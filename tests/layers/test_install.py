@@ -46,13 +46,15 @@ def test_pip_install_then_run_a_shipped_scenario_by_path_from_another_folder(tmp
     where = subprocess.run([sys.executable, "-c", "import liftfmu, orchestrator; print(liftfmu.__file__); "
                             "print(orchestrator.__file__)"], cwd=elsewhere, env=env, capture_output=True, text=True)
     assert all(line.startswith(str(site)) for line in where.stdout.split()), where.stdout + where.stderr
-    scenario = work / "scenarios" / "push30_linear_m130.toml"
-    proc = subprocess.run([sys.executable, "-m", "liftfmu", "run", str(scenario), "--out", str(elsewhere / "out"),
+    scenario = f'{work / "scenarios" / "sweeps" / "pushes.toml"}#push30_linear_m130'  # one case of the spec
+    proc = subprocess.run([sys.executable, "-m", "liftfmu", "run", scenario, "--out", str(elsewhere / "out"),
                            "--no-plot"], cwd=elsewhere, env=env, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert (work / "fmus" / "Plant.fmu").is_file(), "the FMUs are built where the system file names them"
     # the same run from the source tree gives the same signals, byte for byte
     from liftfmu.run import run_scenario
+    from liftfmu.sweep import load_case
 
-    run_scenario(ROOT / "scenarios" / scenario.name, out_dir=tmp_path / "from_source", plot=False)
+    run_scenario(load_case(f'{ROOT / "scenarios" / "sweeps" / "pushes.toml"}#push30_linear_m130'),
+                 out_dir=tmp_path / "from_source", plot=False)
     assert (elsewhere / "out" / "signals.csv").read_bytes() == (tmp_path / "from_source" / "signals.csv").read_bytes()

@@ -41,7 +41,10 @@ def test_native_controller_matches_the_python_controller_in_the_loop(fmu_dir, sc
 
 def test_a_scenario_chooses_the_native_controller(tmp_path):
     scenario = tmp_path / "native.toml"
-    text = (ROOT / "scenarios" / "push30_variable_m130.toml").read_text()
+    # the push case push30_variable_m130: the base of the pushes' spec with the variable law
+    text = (ROOT / "scenarios" / "sweeps" / "push_base.toml").read_text().replace('controller.mode = "linear"',
+                                                                                 'controller.mode = "variable"')
+    text = text.replace('system = "../systems/floor_lift.toml"\n', "")
     scenario.write_text(f'system = "{ROOT / "scenarios" / "systems" / "floor_lift.toml"}"\n' + text
                         + 'controller.implementation = "native"\n')
     done = subprocess.run([sys.executable, "-m", "liftfmu", "run", str(scenario), "--out", str(tmp_path / "out"),

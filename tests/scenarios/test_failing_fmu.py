@@ -67,7 +67,9 @@ def system_with(tmp_path, fmu_dir, plant_fmu):
 
 def test_a_plant_that_fails_at_2_s_fails_the_run_and_keeps_what_was_recorded(tmp_path, fmu_dir, failing_plant):
     system = system_with(tmp_path, fmu_dir, failing_plant)
-    shipped = (SCENARIO_DIR / "push30_linear_m80.toml").read_text(encoding="utf-8")
+    # the push case push30_linear_m80: the base of the pushes' spec with its patient of 80 kg, on the system given
+    shipped = (SCENARIO_DIR / "sweeps" / "push_base.toml").read_text(encoding="utf-8")
+    shipped = shipped.replace('system = "../systems/floor_lift.toml"\n', "").replace("m_patient = 130.0", "m_patient = 80.0")
     scenario = tmp_path / "fails.toml"
     scenario.write_text(f'system = "{system.as_posix()}"\n' + shipped, encoding="utf-8")
     out = tmp_path / "out"

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-SCENARIO = ROOT / "scenarios" / "push30_linear_m130.toml"
+SCENARIO = ROOT / "scenarios" / "sweeps" / "push_base.toml"  # the push case push30_linear_m130, as a scenario file
 
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 

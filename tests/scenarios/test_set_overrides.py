@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-SCENARIO = ROOT / "scenarios" / "push30_linear_m130.toml"
+SCENARIO = f'{ROOT / "scenarios" / "sweeps" / "pushes.toml"}#push30_linear_m130'  # one case of the spec, alone
 pytestmark = pytest.mark.fmu
 
 BAD = [
@@ -55,10 +55,10 @@ def test_regress_with_a_bad_set_exits_2_naming_the_key_and_what_is_allowed(tmp_p
 
 
 def test_set_is_checked_as_a_file_with_those_values_would_be():
-    from liftfmu.run import load
+    from liftfmu.sweep import load_case
     from orchestrator import ScenarioError
 
-    base = load(SCENARIO, build=False)
+    base = load_case(SCENARIO, build=False)
     changed = base.with_set(["plant.m_patient=200", "controller.mode=variable"])
     assert changed.parameters["plant"]["m_patient"] == 200.0 and changed.parameters["controller"]["mode"] == "variable"
     assert base.parameters["plant"]["m_patient"] == 130.0

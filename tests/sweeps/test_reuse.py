@@ -53,6 +53,7 @@ def scenario_file(case, folder: Path) -> Path:
     text = text.replace('controller.mode = "linear"', f'controller.mode = "{p["controller"]["mode"]}"')
     text = text.replace("operator.F_step = 30.0", f"operator.F_step = {p['operator']['F_step']!r}")
     text = text.replace("stop_time = 10.0", f"stop_time = {case.scenario.experiment.stop_time!r}")
+    text = text.replace('system = "../systems/floor_lift.toml"', f'system = "{case.scenario.system.path.as_posix()}"')
     path = folder / f"{case.name}.toml"
     path.write_text(text, encoding="utf-8")
     return path

@@ -127,21 +127,42 @@ def test_a_spec_that_makes_a_bad_case_exits_2_naming_the_case_and_the_key(tmp_pa
     assert "vary[1].random.plant.m_patient.distribution: 'gamma'" in err
 
 
-def test_the_pushes_spec_makes_the_30_shipped_push_scenarios():
-    from liftfmu.run import load
-    from liftfmu.sweep import load_spec
+def test_the_pushes_spec_makes_the_30_push_cases_each_with_its_committed_reference():
+    from liftfmu.regress import cases
+    from liftfmu.sweep import load_case, load_spec
 
     sw = load_spec(PUSHES)
-    files = sorted(SCENARIOS.glob("push*.toml"))
-    assert len(files) == 30
-    assert sorted(c.name for c in sw.cases) == sorted(p.stem for p in files)
-    for path in files:
-        case, shipped = sw.case(path.stem).scenario, load(path)
-        assert case.parameters == shipped.parameters, path.stem
-        assert case.experiment == shipped.experiment, path.stem
-        assert case.rates == shipped.rates and case.events == shipped.events, path.stem
-        assert case.signals == shipped.signals, path.stem
-        assert [c.fmu for c in case.system.components] == [c.fmu for c in shipped.system.components]
+    names = [f"push{F}_{mode}_m{m}" for F in (15, 30) for mode in ("off", "linear", "variable")
+             for m in (0, 80, 130, 180, 272)]
+    assert sorted(c.name for c in sw.cases) == sorted(names)
+    assert not list(SCENARIOS.glob("push*.toml")), "the push cases live in the spec only"
+    regression = {c.name: c for c in cases()}
+    for case in sw.cases:
+        F, mode, m = case.values["operator.F_step"], case.values["controller.mode"], case.values["plant.m_patient"]
+        assert case.name == f"push{F:g}_{mode}_m{m:g}"
+        assert case.values["operator.ramp_rate"] == 2.0 * F  # each push rises in 0.5 s
+        p = case.scenario.parameters
+        assert (p["operator"]["F_step"], p["controller"]["mode"], p["plant"]["m_patient"]) == (F, mode, m)
+        assert case.scenario.experiment.stop_time == 10.0 and case.scenario.rates == {"sensor": 5}
+        assert (ROOT / "tests" / "references" / "scenarios" / case.name).is_dir(), case.name
+        assert f"scenarios/{case.name}" in regression  # liftfmu regress checks it against that reference
+        alone = load_case(f"{PUSHES}#{case.name}")
+        assert alone.parameters == case.scenario.parameters and alone.experiment == case.scenario.experiment
+
+
+def test_liftfmu_run_runs_one_case_of_a_spec_alone(tmp_path):
+    from liftfmu.sweep import SpecError, load_case
+
+    with pytest.raises(SpecError) as e:
+        load_case(f"{PUSHES}#push45_linear_m130")
+    assert "has no case 'push45_linear_m130'" in str(e.value.problems) and "push15_off_m0" in str(e.value.problems)
+    bad = liftfmu("run", f"{PUSHES}#push45_linear_m130", tmpdir=tmp_path / "tmp", cwd=tmp_path)
+    assert bad.returncode == 2 and "push45_linear_m130" in bad.stderr, bad.stderr
+    got = liftfmu("run", f"{PUSHES}#push15_off_m0", "--no-plot", tmpdir=tmp_path / "tmp", cwd=tmp_path)
+    assert got.returncode == 0, got.stderr
+    out = tmp_path / "results" / "push15_off_m0"  # the default folder: the case's name
+    assert json.loads((out / "run.json").read_text())["status"] == "ok"
+    assert json.loads((out / "metrics.json").read_text())["distance"] > 0
 
 
 def test_a_dry_run_lists_the_cases_and_runs_nothing(tmp_path, capsys):
