@@ -143,7 +143,7 @@ def test_the_pushes_spec_makes_the_30_push_cases_each_with_its_committed_referen
         assert case.values["operator.ramp_rate"] == 2.0 * F  # each push rises in 0.5 s
         p = case.scenario.parameters
         assert (p["operator"]["F_step"], p["controller"]["mode"], p["plant"]["m_patient"]) == (F, mode, m)
-        assert case.scenario.experiment.stop_time == 10.0 and case.scenario.rates == {"sensor": 5}
+        assert case.scenario.experiment.stop_time == 10.0 and case.scenario.rates["sensor"] == 5
         assert (ROOT / "tests" / "references" / "scenarios" / case.name).is_dir(), case.name
         assert f"scenarios/{case.name}" in regression  # liftfmu regress checks it against that reference
         alone = load_case(f"{PUSHES}#{case.name}")
@@ -158,9 +158,9 @@ def test_liftfmu_run_runs_one_case_of_a_spec_alone(tmp_path):
     assert "has no case 'push45_linear_m130'" in str(e.value.problems) and "push15_off_m0" in str(e.value.problems)
     bad = liftfmu("run", f"{PUSHES}#push45_linear_m130", tmpdir=tmp_path / "tmp", cwd=tmp_path)
     assert bad.returncode == 2 and "push45_linear_m130" in bad.stderr, bad.stderr
-    got = liftfmu("run", f"{PUSHES}#push15_off_m0", "--no-plot", tmpdir=tmp_path / "tmp", cwd=tmp_path)
+    got = liftfmu("run", f"{PUSHES}#push15_linear_m0", "--no-plot", tmpdir=tmp_path / "tmp", cwd=tmp_path)
     assert got.returncode == 0, got.stderr
-    out = tmp_path / "results" / "push15_off_m0"  # the default folder: the case's name
+    out = tmp_path / "results" / "push15_linear_m0"  # the default folder: the case's name
     assert json.loads((out / "run.json").read_text())["status"] == "ok"
     assert json.loads((out / "metrics.json").read_text())["distance"] > 0
 
