@@ -23,6 +23,8 @@ worker checks them before it runs: a missing or different file fails that case, 
 
 from __future__ import annotations
 
+import atexit
+import functools
 import hashlib
 import io
 import itertools
@@ -35,7 +37,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
-from orchestrator import RunError, Scenario
+from orchestrator import InstancePool, RunError, Scenario
 from orchestrator.errors import ConfigError, ScenarioError
 from orchestrator.executor import Job, JobResult, check_address, run_jobs
 from orchestrator.files import atomic_write, sha256_file
@@ -471,6 +473,53 @@ def fingerprint(base: Scenario) -> str:
     return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode("utf-8")).hexdigest()
 
 
+# --- one case of a spec, alone ---------------------------------------------------------------
+
+CASE_SEPARATOR = "#"  # SPEC.toml#NAME: the case NAME of the spec SPEC.toml
+
+
+def split_case(ref) -> Optional[Tuple[Path, str]]:
+    """(spec file, case name) of ``SPEC.toml#NAME``; None for anything else (a scenario file)."""
+    text = str(ref)
+    spec, sep, name = text.rpartition(CASE_SEPARATOR)
+    if not sep or not spec.endswith(".toml") or not name:
+        return None
+    return Path(spec), name
+
+
+@functools.lru_cache(maxsize=16)
+def _spec_of(path: str, mtime_ns: int, build: bool) -> Sweep:
+    return load_spec(path, build=build)
+
+
+def spec_cases(spec, build: bool = True) -> Tuple[Case, ...]:
+    """The cases of a spec file, expanded once per process while the file is unchanged."""
+    path = Path(spec).resolve()
+    try:
+        mtime = path.stat().st_mtime_ns
+    except OSError as exc:
+        raise SpecError([f"{path}: no such file ({exc.strerror or exc})"]) from None
+    return _spec_of(str(path), mtime, build).cases
+
+
+def load_case(ref, build: bool = True) -> Scenario:
+    """The scenario value of one case of a spec, ``SPEC.toml#NAME`` (``liftfmu run
+    scenarios/sweeps/pushes.toml#push30_linear_m130``), validated as every case of the spec
+    is; SpecError (exit 2) naming the spec's cases when it has no such case. The expanded
+    spec is kept per process while its file is unchanged (a regression loads its cases often)."""
+    found = split_case(ref)
+    if found is None:
+        raise SpecError([f"{ref}: not a case of a spec; must be SPEC.toml{CASE_SEPARATOR}CASE"])
+    spec, name = found
+    cases = {c.name: c for c in spec_cases(spec, build)}
+    names = list(cases)
+    if name not in names:
+        shown = ", ".join(names[:6]) + (", ..." if len(names) > 6 else "")
+        raise SpecError([f"{spec.resolve()}: has no case {name!r}; its cases are {shown} "
+                         f"(`liftfmu sweep {spec} --dry-run` lists them)"])
+    return cases[name].scenario
+
+
 # --- one case on a worker --------------------------------------------------------------------
 
 
@@ -519,9 +568,34 @@ def _digest(path: Path) -> str:
     return _DIGESTS[key]
 
 
+_POOL: Optional[InstancePool] = None  # this process's instances, kept from case to case
+
+
+def worker_pool() -> InstancePool:
+    """This process's InstancePool (a worker's), made at its first case and closed (every
+    instance freed, the extracted FMUs removed) when the process ends."""
+    global _POOL
+    if _POOL is None:
+        _POOL = InstancePool()
+        atexit.register(_POOL.close)
+    return _POOL
+
+
 def run_case(case: CaseRun) -> CaseOutput:
-    """Run one case where this is called (a worker): check its files, simulate, compute the
-    metrics; a failed run comes back with its partial result and its error."""
+    """Run one case where this is called (a worker) on the worker's instances, kept from case
+    to case (:func:`worker_pool`: each FMU extracted once, each instance reset between
+    cases): check its files, simulate, compute the metrics; a failed run comes back with its
+    partial result and its error. The result is that of a run on new instances, bit for bit."""
+    return _run_case(case, worker_pool())
+
+
+def run_case_fresh(case: CaseRun) -> CaseOutput:
+    """:func:`run_case` on new instances, extracted and freed for this case alone (what a case
+    costs without reuse: benchmarks/sweep_throughput.py)."""
+    return _run_case(case, None)
+
+
+def _run_case(case: CaseRun, pool: Optional[InstancePool]) -> CaseOutput:
     for path, sha in case.files.items():
         try:
             got = _digest(Path(path))
@@ -532,7 +606,7 @@ def run_case(case: CaseRun) -> CaseOutput:
             raise ValueError(f"{path}: differs on this worker (sha256 {got[:12]}, the client's {sha[:12]}); "
                              "the workers must see the client's files (docs/sweeps.md)")
     try:
-        outcome = run_scenario(case.scenario, out_dir=None, plot=False, build=False)
+        outcome = run_scenario(case.scenario, out_dir=None, plot=False, build=False, pool=pool)
     except RunError as exc:
         return CaseOutput(FAILED, exc.result, None, f"RunError: {exc}")
     return CaseOutput(OK, outcome.result, outcome.metrics.to_dict())
