@@ -48,7 +48,8 @@ from orchestrator.master import Execution
 
 from .build import DEFAULT_FMU_DIR
 from .native import CFLAGS, COMPILER
-from .run import DEFAULT_SCENARIO, MODELS, ensure_fmus, load
+from .provision import ensure_fmus
+from .run import DEFAULT_SCENARIO, MODELS, load
 
 
 

@@ -31,7 +31,7 @@ from .build import PROJECT_DIR
 from .catalog import FMUS, implementations
 from .models.variables import ParameterError
 from .slaves.pythonfmu_compat import is_generic_error_line
-from .provision import ensure_fmus, provide  # noqa: F401 (ensure_fmus: part of this module's API)
+from .provision import provide
 
 SCENARIO_DIR = PROJECT_DIR / "scenarios"
 DEFAULT_SYSTEM_NAME = Path("systems") / "floor_lift.toml"

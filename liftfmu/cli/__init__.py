@@ -14,7 +14,7 @@ import os
 import sys
 from typing import List, Optional
 
-from orchestrator.errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ToolError, UsageError  # noqa: F401
+from orchestrator.errors import ToolError
 
 from ..slaves.pythonfmu_compat import exit_without_finalization
 from . import build, export, regress, run, sweep

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.executor import Executor, Job, Progress, SchedulerError, check_address
+from orchestrator.executor import Executor, Progress, SchedulerError, check_address
 
 ROOT = Path(__file__).resolve().parents[2]
 

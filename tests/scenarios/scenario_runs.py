@@ -83,7 +83,7 @@ def run_many(jobs: Iterable[Tuple[str, Any, Path]], algorithm: Optional[str] = N
     ``algorithm`` when given); the executor's scratch space is removed before this returns."""
     from orchestrator.executor import Job, run_jobs
 
-    from liftfmu.run import ensure_fmus
+    from liftfmu.provision import ensure_fmus
 
     ensure_fmus(quiet=True)
     jobs = list(jobs)

@@ -13,11 +13,11 @@ import tomllib
 import pytest
 from fmpy.util import validate_result
 
-from scenario_runs import MAIN_SIGNALS, REPEATED, SHIPPED, structured, with_algorithm
+from scenario_runs import MAIN_SIGNALS, REPEATED, SHIPPED, shipped_cases, structured, with_algorithm
 
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 
-STEMS = [p.stem for p in SHIPPED]
+STEMS = list(shipped_cases())  # the scenario files and the cases of the pushes spec
 
 
 def test_the_jacobi_copy_changes_only_the_algorithm(tmp_path):

@@ -15,14 +15,12 @@ Paper (work/shared/paper/floor-lift-admittance.tex):
 from __future__ import annotations
 
 import json
-import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from liftfmu import metrics as M
-from scenario_runs import SHIPPED
+from scenario_runs import flat_parameters, shipped_cases
 
 pytestmark = pytest.mark.fmu
 
@@ -43,18 +41,7 @@ TARGET_X = 3.0  # m
 MAX_OVERSHOOT = 0.15  # m
 
 
-def _settings(path: Path):
-    with open(path, "rb") as f:
-        data = tomllib.load(f)
-    p = data.get("parameters", {})
-    flat = {}
-    for comp, values in p.items():
-        for name, value in values.items():
-            flat[f"{comp}.{name}"] = value
-    return data, flat
-
-
-SETTINGS = {p.stem: _settings(p)[1] for p in SHIPPED}
+SETTINGS = {name: flat_parameters(s) for name, s in shipped_cases().items()}  # files and the pushes spec
 MOTOR_ON = [s for s, v in SETTINGS.items() if v.get("controller.mode", "variable") != "off"]
 PUSHES = [s for s in SETTINGS if s.startswith(("push15_", "push30_"))]
 PUSHES_ON = [s for s in PUSHES if s in MOTOR_ON]
@@ -138,8 +125,7 @@ def test_the_paper_speeds_are_the_numbers_it_gives():
 @pytest.mark.parametrize("stem", sorted(SETTINGS))
 def test_every_shipped_scenario_runs_to_its_stop_time(shipped_runs, stem):
     outcome = shipped_runs[stem]
-    with open(SHIPPED[[p.stem for p in SHIPPED].index(stem)], "rb") as f:
-        stop_time = tomllib.load(f)["experiment"]["stop_time"]
+    stop_time = shipped_cases()[stem].experiment.stop_time
     assert outcome.result.status == "ok"
     assert outcome.result.time[-1] == pytest.approx(stop_time)
     out = shipped_runs.dirs[stem]
