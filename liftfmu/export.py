@@ -26,7 +26,7 @@ from orchestrator.engines.fmpy_ssp import simulate_ssp_fmpy
 from orchestrator.ssp.read import read_ssp_checked
 from orchestrator.ssp.write import write_ssp
 
-from .run import load
+from .sweep import load_reference
 
 
 class ExportError(ConfigError):
@@ -74,18 +74,20 @@ def notes(scenario: Scenario, target: str = "SSP 1.0") -> List[str]:
 
 
 def export_ssp(scenario_path, out_file) -> Tuple[Path, List[str]]:
-    """Write the scenario's system as an SSP package; return its path and the notes."""
-    scenario = load(scenario_path)
+    """Write the scenario's system (a scenario file, or SPEC.toml#CASE) as an SSP package;
+    return its path and the notes."""
+    scenario, name = load_reference(scenario_path)
     components, connections, parameters = _parts(scenario)
     exp = scenario.experiment
     path = write_ssp(out_file, components, connections, parameters, start_time=0.0, stop_time=exp.stop_time,
-                     step_size=exp.step, algorithm=exp.algorithm, name=Path(scenario_path).stem)
+                     step_size=exp.step, algorithm=exp.algorithm, name=name)
     return path, notes(scenario)
 
 
 def export_container(scenario_path, out_file) -> Tuple[Path, List[str]]:
-    """Write the scenario's system as one FMU (fmpy's container); return its path and the notes."""
-    scenario = load(scenario_path)
+    """Write the scenario's system (a scenario file, or SPEC.toml#CASE) as one FMU (fmpy's
+    container); return its path and the notes."""
+    scenario, _ = load_reference(scenario_path)
     components, connections, parameters = _parts(scenario)
     exp = scenario.experiment
     path = write_container(out_file, components, connections, parameters, step_size=exp.step,

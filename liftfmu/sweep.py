@@ -502,6 +502,15 @@ def spec_cases(spec, build: bool = True) -> Tuple[Case, ...]:
     return _spec_of(str(path), mtime, build).cases
 
 
+def load_reference(ref, build: bool = True) -> Tuple[Scenario, str]:
+    """A scenario as a user names it: a scenario file, or one case of a spec (``SPEC.toml#NAME``);
+    returns the scenario value and its name (the file's stem, or the case's name)."""
+    found = split_case(str(ref))
+    if found is not None:
+        return load_case(ref, build), found[1]
+    return load(ref, build=build), Path(ref).stem
+
+
 def load_case(ref, build: bool = True) -> Scenario:
     """The scenario value of one case of a spec, ``SPEC.toml#NAME`` (``liftfmu run
     scenarios/sweeps/pushes.toml#push30_linear_m130``), validated as every case of the spec

@@ -10,14 +10,12 @@ from orchestrator.errors import EXIT_OK, UsageError
 from ..bench import run_bench
 from ..plot import plot_result
 from ..run import SCENARIO_DIR, run_scenario, shipped_scenarios
-from ..sweep import load_case, split_case
+from ..sweep import load_reference
 
 
 def cmd_run(args) -> int:
-    path = Path(args.scenario)
-    case = split_case(args.scenario)  # SPEC.toml#NAME: one case of a sweep spec, alone
-    scenario = load_case(args.scenario) if case is not None else path
-    out = Path(args.out) if args.out else Path("results") / (case[1] if case is not None else path.stem)
+    scenario, name = load_reference(args.scenario)  # a file, or SPEC.toml#NAME: one case of a sweep spec
+    out = Path(args.out) if args.out else Path("results") / name
     try:
         outcome = run_scenario(scenario, out_dir=out, plot=not args.no_plot, overrides=args.set)
     except RunError as exc:
