@@ -1,5 +1,6 @@
-"""The native controller in the closed loop: every shipped scenario (the regression cases),
-stepped in the same system with controller.implementation = "python" and "native"."""
+"""A scenario chooses the native controller by data (controller.implementation). Its
+equality with the Python controller in the loop, on every shipped case, is in
+tests/scenarios/test_native_in_the_loop.py (it shares the session's Python runs)."""
 
 import subprocess
 import sys
@@ -16,27 +17,6 @@ ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))
 CONTROLLER_OUTPUTS = ("controller.v_d", "controller.F_motor", "controller.fault", "controller.F_user_filtered",
                       "controller.admittance_damping", "controller.fault_code")
-
-
-def _with_implementation(scenario, fmu_dir, name):
-    fmu = fmu_dir / ("ControllerNative.fmu" if name == "native" else "Controller.fmu")
-    return scenario.with_fmus({c.name: fmu if c.name == "controller" else fmu_dir / c.fmu.name
-                               for c in scenario.system.components}, source=f"the {name} controller")
-
-
-@pytest.mark.parametrize("scenario_path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
-def test_native_controller_matches_the_python_controller_in_the_loop(fmu_dir, scenario_path):
-    from orchestrator import simulate
-
-    from liftfmu.run import load
-
-    scenario = load(scenario_path)
-    python = simulate(_with_implementation(scenario, fmu_dir, "python"))
-    native = simulate(_with_implementation(scenario, fmu_dir, "native"))
-    assert python.fmus["controller"]["sha256"] != native.fmus["controller"]["sha256"]
-    for name in CONTROLLER_OUTPUTS + ("plant.x", "plant.v", "sensor.a_v"):
-        deviation = np.max(np.abs(python.signals[name] - native.signals[name]))
-        assert deviation <= 1e-9, f"{scenario_path.stem}: {name} differs by {deviation:g}"
 
 
 def test_a_scenario_chooses_the_native_controller(tmp_path):

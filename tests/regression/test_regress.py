@@ -53,14 +53,24 @@ def failing(stdout):
 # the whole suite
 
 
+def test_every_shipped_case_and_every_fmu_is_a_regression_case():
+    from liftfmu.regress import cases
+    from tests.scenarios.scenario_runs import shipped_cases
+
+    names = {c.name for c in cases()}
+    assert {f"scenarios/{n}" for n in shipped_cases()} | {f"fmus/{n}" for n in FMU_NAMES} == names
+
+
 @pytest.mark.slow
-def test_clean_checkout_passes_every_case():
-    proc = regress("--no-plots")
+def test_a_clean_checkout_passes_liftfmu_regress():
+    """The command as a user runs it, on the FMU cases and one scenario case of each kind of source
+    (a file, a case of the pushes spec); every scenario case is also checked against its
+    reference in process, from the session's runs (tests/scenarios/test_references_of_the_session_runs.py)."""
+    proc = regress("fmus/*", "scenarios/default", "scenarios/push30_variable_m180", "--no-plots")
     print(proc.stdout.splitlines()[-1], f"(wall {proc.wall:.1f} s)")
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    cases = {line.split()[0] for line in proc.stdout.splitlines()[2:] if line.strip().endswith("pass")}
-    shipped = {f"scenarios/{p.stem}" for p in (ROOT / "scenarios").glob("*.toml")}
-    assert shipped | {f"fmus/{n}" for n in FMU_NAMES} <= cases
+    passed = {line.split()[0] for line in proc.stdout.splitlines()[2:] if line.strip().endswith("pass")}
+    assert {f"fmus/{n}" for n in FMU_NAMES} | {"scenarios/default", "scenarios/push30_variable_m180"} == passed
     assert re.search(r"(\d+) of \1 case\(s\) passed, 0 of \d+ signal\(s\) failed", proc.stdout)
 
 
@@ -111,8 +121,8 @@ def test_a_bad_override_is_a_usage_error_naming_it(setting, message):
 
 
 def test_usage_errors_exit_2():
-    assert "no case matches 'nothing_like_this'" in regress("nothing_like_this").stderr
-    assert regress("nothing_like_this").returncode == 2
+    proc = regress("nothing_like_this")
+    assert proc.returncode == 2 and "no case matches 'nothing_like_this'" in proc.stderr
     proc = regress("--update", "--set", "plant.m_patient=100")
     assert proc.returncode == 2 and "cannot be combined with --set" in proc.stderr
     proc = regress("--references", "/nonexistent/refs")

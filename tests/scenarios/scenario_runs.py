@@ -21,9 +21,13 @@ SCENARIO_DIR = ROOT / "scenarios"
 SHIPPED_SYSTEM = SCENARIO_DIR / "systems" / "floor_lift.toml"
 SHIPPED = sorted(SCENARIO_DIR.glob("*.toml"))  # the scenario files
 PUSH_SPEC = SCENARIO_DIR / "sweeps" / "pushes.toml"  # the shipped sweep: 30 cases, named as the push files were
-# Scenarios run twice (Gauss-Seidel) to show that a run is byte-identical when repeated: one of
-# each kind (closed loop, constant push, variable law, stick-slip start, table profile, floor).
-REPEATED = tuple(p.stem for p in SHIPPED)  # every shipped scenario file runs twice: byte-identical CSV
+# Cases run twice (Gauss-Seidel) to show that a run is byte-identical when repeated: one of each
+# kind of what a run goes through (the closed-loop caregiver and the variable law, a constant push
+# of the spec with the linear law, the motor off with stick-slip, a table profile with stops, a
+# reversal, carpet). Every other case runs through the same code: repeating all of them would
+# check the same thing again.
+REPEATED = ("default", "push30_linear_m130", "start_off_m180", "stop_and_go_variable", "reversal_linear",
+            "floor_carpet_linear")
 MAIN_SIGNALS = ("plant.x", "plant.v", "operator.F_user", "controller.F_motor", "sensor.a_v")
 
 
