@@ -1,10 +1,48 @@
 """Fixtures of the export tests: the FMUs (built once per session), the SSP package of the
-closed-loop system, and its runs in fmpy's SSP simulator and in Ecos (Python and CLI)."""
+closed-loop system, and its runs in fmpy's SSP simulator and in Ecos (Python and CLI); the
+shipped scenarios exported, and the orchestrator's runs of them as the engines run them
+(each made once per session, when a test first asks for it)."""
+
+from pathlib import Path
 
 import pytest
 
 from export_helpers import (require_ecos, CONNECTIONS, COMPARED, FMU_OF, PARAMETERS, START_TIME, STEP_SIZE,
-                            STOP_TIME)
+                            SIGNALS, STOP_TIME, orchestrator_rows)
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="session")
+def scenario_reference():
+    """stem -> the orchestrator's rows of scenarios/<stem>.toml as the SSP engines run it
+    (export_helpers.orchestrator_rows on SIGNALS), computed once per session."""
+    from liftfmu.run import load
+
+    made = {}
+
+    def reference(stem):
+        if stem not in made:
+            made[stem] = orchestrator_rows(load(ROOT / "scenarios" / f"{stem}.toml"), SIGNALS)
+        return made[stem]
+
+    return reference
+
+
+@pytest.fixture(scope="session")
+def scenario_ssp(tmp_path_factory):
+    """stem -> scenarios/<stem>.toml exported as an SSP package (liftfmu.export.export_ssp), once per session."""
+    from liftfmu.export import export_ssp
+
+    folder = tmp_path_factory.mktemp("scenario_ssp")
+    made = {}
+
+    def package(stem):
+        if stem not in made:
+            made[stem], _ = export_ssp(ROOT / "scenarios" / f"{stem}.toml", folder / f"{stem}.ssp")
+        return made[stem]
+
+    return package
 
 
 @pytest.fixture(scope="session")

@@ -3,6 +3,20 @@
 The comparison is written against any reference result: a numpy structured array
 with a 'time' column and 'component.variable' columns (e.g. an orchestrator run's
 signals), passed to ``assert_agrees`` / ``orchestrator.compare.compare_results``.
+
+Two engines that run the same master algorithm (Jacobi) at the same step on the same FMUs
+make the same floating-point operations in the same order: every FMU gets the outputs of
+the previous step, whichever program hands them over. Their results are then equal to
+the last bit (measured: a maximum deviation of exactly 0 between the orchestrator, Ecos's
+binding and fmpy's SSP simulator on every representative scenario). The bound of such a
+comparison, :data:`SAME_RUN_ATOL` = 1e-9 absolute on every compared signal (|x| < 10 m,
+|F| < 300 N, a_v < 1 m/s^2 here, so at most a few units of 1e-12 relative to a peak), leaves
+room for a last-bit difference accumulated over 25 000 steps (about 1e-16 x 25 000 x peak
+< 1e-10) and lies orders of magnitude below any real error: a patient of 80 kg instead of
+130 kg moves x by 1.5e-3 m and the motor force by 100 N, yet passes the cross-check band.
+The band alone (``compare_results(...).passed``) therefore never judges such a pair.
+The Ecos CLI's CSV prints 6 decimals: its values are rounded by up to 5e-7, hence
+:data:`CLI_ATOL` = 1e-6.
 """
 
 import sys
@@ -21,6 +35,9 @@ from liftfmu.catalog import python_fmus  # noqa: E402 (the source tree first)
 # fmpy's SSP simulator, Ecos and fmpy's container FMU have).
 START_TIME, STOP_TIME, STEP_SIZE = 0.0, 10.0, 1e-3
 COMPARED = ("plant.x", "plant.v", "controller.F_motor")
+# the signals every cross-engine check of a shipped scenario compares: the lift's motion, both
+# forces, the admittance law's output and the comfort measure (the end of the chain)
+SIGNALS = ("plant.x", "plant.v", "operator.F_user", "controller.F_motor", "controller.v_d", "sensor.a_v")
 PARAMETERS = {
     "plant.m_patient": 130.0,
     "controller.mode": "linear",
@@ -58,6 +75,48 @@ needs_ecos = pytest.mark.skipif(ECOS_MISSING is not None and not ON_CI, reason=E
 def require_ecos():
     if ECOS_MISSING:
         (pytest.fail if ON_CI else pytest.skip)(ECOS_MISSING)
+
+
+SAME_RUN_ATOL = 1e-9  # the same algorithm at the same step: see the module docstring
+CLI_ATOL = 1e-6  # the Ecos CLI's CSV: 6 decimals, rounding up to 5e-7, plus SAME_RUN_ATOL
+
+
+def over_bound(comparison, max_abs):
+    """{signal: max |deviation|} of the signals of ``comparison`` whose deviation exceeds ``max_abs``."""
+    return {s.name: s.max_abs_deviation for s in comparison.signals if not s.max_abs_deviation <= max_abs}
+
+
+def assert_same_run(result, reference, signals, max_abs=SAME_RUN_ATOL, stop_time=None, what="result"):
+    """The check of two engines running the same algorithm at the same step: the band, and
+    max |deviation| <= ``max_abs`` on every one of ``signals`` (each failing signal named)."""
+    from orchestrator.compare import compare_results
+
+    comparison = compare_results(result, reference, signals, stop_time=stop_time)
+    assert comparison.passed, f"{what}: outside the band:\n{comparison}"
+    worse = over_bound(comparison, max_abs)
+    assert not worse, (f"{what}: max |deviation| over {max_abs:g} on " + ", ".join(
+        f"{name} ({dev:.3g})" for name, dev in worse.items()) + f":\n{comparison}")
+    return comparison
+
+
+def orchestrator_rows(scenario, signals):
+    """The orchestrator's run of ``scenario`` as the SSP engines run it
+    (:func:`liftfmu.export.comparable_scenario`: Jacobi, every component at the base step),
+    recorded at every step; the rows at the end of each step (t = h, 2h, ...), as the engines
+    return them."""
+    import numpy as np
+    from orchestrator import simulate
+
+    from liftfmu.export import comparable_scenario
+
+    comparable = comparable_scenario(scenario)
+    comparable = comparable.with_experiment(output_interval=comparable.experiment.step).with_signals(signals)
+    result = simulate(comparable)
+    rows = np.zeros(len(result.time), dtype=[("time", float)] + [(s, float) for s in signals])
+    rows["time"] = result.time
+    for s in signals:
+        rows[s] = result.signals[s]
+    return rows[1:]
 
 
 def assert_agrees(result, reference, signals=COMPARED, max_abs=None, stop_time=STOP_TIME):

@@ -2,6 +2,7 @@
 
 import zipfile
 
+import numpy as np
 import pytest
 
 from export_helpers import COMPARED, CONNECTIONS, PARAMETERS, START_TIME, STEP_SIZE, STOP_TIME, assert_agrees
@@ -62,13 +63,29 @@ def test_container_reproduces_the_ssp_result(container_fmu, fmpy_ssp_result):
     print(comparison)
 
 
-def test_container_parameters_can_be_set_by_the_host(container_fmu):
+def test_container_parameters_can_be_set_by_the_host(container_fmu, components, tmp_path):
+    """The host sets plant.m_patient = 60 kg on the container (built with 130 kg): the run is the
+    one fmpy's SSP simulator makes of a package written with 60 kg (to the last bits), and what
+    the change must do is seen: the admittance law sets the speed whatever the load, so the
+    speed hardly changes while the motor force, which carries the lift and patient, drops."""
     from fmpy import simulate_fmu
+    from orchestrator.engines.fmpy_ssp import simulate_ssp_fmpy
+    from orchestrator.ssp.write import write_ssp
 
-    kw = dict(start_time=0.0, stop_time=2.0, step_size=STEP_SIZE, output_interval=0.1, output=["plant.x"])
+    stop = 2.0
+    kw = dict(start_time=0.0, stop_time=stop, step_size=STEP_SIZE, output_interval=STEP_SIZE, output=list(COMPARED))
     heavy = simulate_fmu(str(container_fmu), **kw)
     light = simulate_fmu(str(container_fmu), start_values={"plant.m_patient": 60.0}, **kw)
     assert abs(heavy["plant.x"][-1] - light["plant.x"][-1]) > 1e-3
+
+    package = write_ssp(tmp_path / "light.ssp", components, CONNECTIONS, dict(PARAMETERS, **{"plant.m_patient": 60.0}),
+                        START_TIME, stop, STEP_SIZE, algorithm="jacobi")
+    assert_agrees(light[1:], simulate_ssp_fmpy(package), max_abs=1e-9, stop_time=stop)
+
+    pushed = heavy["time"] > 1.0  # the 30 N step starts at t_on = 1 s
+    light_force, heavy_force = light["controller.F_motor"][pushed], heavy["controller.F_motor"][pushed]
+    assert np.all(light_force <= heavy_force + 1e-9) and heavy_force.max() - light_force.max() > 50.0
+    assert np.max(np.abs(light["plant.v"] - heavy["plant.v"])) < 0.01  # the law's speed: 0.5 m/s by 2 s
 
 
 def test_container_reports_problems(components, tmp_path):

@@ -1,67 +1,129 @@
-"""Every shipped longitudinal scenario, exported as SSP, run in Ecos, against the orchestrator.
+"""Shipped scenarios exported (SSP, one container FMU), run in other engines, against the orchestrator.
 
-Ecos is an independent C++ engine (neither fmpy nor this project). Both run the same
-master algorithm (Jacobi) and step (the scenario's); the orchestrator runs every
-component at the base step, as SSP 1.0 knows no multirate. They must agree within the
-cross-check band criterion (fmpy.util.validate_result).
+Ecos (its Python binding and its ``ecos`` command-line program), fmpy's SSP simulator and
+fmpy's container FMU are engines other than this project's master. Each runs the same
+master algorithm (Jacobi) at the scenario's step; the orchestrator runs the scenario as
+they do (:func:`liftfmu.export.comparable_scenario`: Jacobi, every component at the base
+step, as SSP 1.0 knows no multirate). Same algorithm, same step, same FMUs: the results
+must agree to the last bits, max |deviation| <= ``SAME_RUN_ATOL`` (1e-9) on every compared
+signal (``CLI_ATOL`` = 1e-6 for the CLI's 6-decimal CSV; why: export_helpers). The
+cross-check band is asserted too, but it is not the check: it lets a patient of 80 kg
+instead of 130 kg through on every signal (a 100 N error in the motor force), as
+:func:`test_a_package_missing_a_parameter_passes_the_band_but_fails_the_tight_check` shows.
+
+The representative set
+----------------------
+These checks run on :data:`REPRESENTATIVE`, eight scenarios, one of each kind, not on all the
+shipped ones. An engine that runs a package differently from the orchestrator does so
+because it reads something of the package differently: a parameter (its binding, its
+type, a String value), the connections, the profile's table file. The eight together set
+every parameter that any shipped case sets (the scenario files and the pushes spec's 30
+cases) and every text value any of them uses
+(:func:`test_the_representative_set_sets_every_parameter_and_every_text_value_of_the_shipped_scenarios`
+checks it against the scenarios folder), and they run every kind of motion (closed-loop
+transfers in each controller mode, a table profile with stops, a direction change, the
+heaviest patient, carpet, the stick-slip start with the motor off). The 42 banded runs
+(every shipped scenario, before) could not see a lost or misread parameter in any of them
+(the band passes a 100 N error); each of the eight tight runs sees it in its own. The others differ from these only by
+the numbers given to the same parameters, which the engines carry by the same code.
 """
 
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from export_helpers import needs_ecos, require_ecos
+from export_helpers import (CLI_ATOL, SAME_RUN_ATOL, SIGNALS, assert_same_run, needs_ecos, orchestrator_rows,
+                            over_bound, require_ecos)
 
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted(p for p in (ROOT / "scenarios").glob("*.toml"))
-SIGNALS = ("plant.x", "plant.v", "operator.F_user", "controller.F_motor", "controller.v_d", "sensor.a_v")
+# scenario stem -> what kind of case it stands for
+REPRESENTATIVE = {
+    "transfer_linear": "closed-loop transfer (the caregiver steers on x and v), linear admittance",
+    "default": "closed-loop transfer, variable admittance, the floor named (linoleum)",
+    "transfer_off": "closed-loop transfer with the motor off, the caregiver's own gains set",
+    "stop_and_go_variable": "the table profile (a file by absolute path): push, let go, push again",
+    "reversal_variable": "a direction change: negative forces, sign(v_d) in the variable law",
+    "transfer_variable_m272": "the heaviest patient, closed-loop transfer, variable admittance",
+    "floor_carpet_linear": "carpet (a String parameter of the plant)",
+    "start_off_m130": "the stick-slip start with the motor off, a 20 N/s ramp",
+}
+# Ecos's binding and fmpy's SSP simulator run every representative scenario. The Ecos CLI (the
+# same library as the binding, reading the same bindings, in a process of its own: three times
+# as long) runs the table profile, through the `liftfmu ssp` and `ssp-run` commands; the
+# container FMU runs the variable transfer and the table profile.
+CLI_CASE = "stop_and_go_variable"
+CONTAINER_CASES = ("default", "stop_and_go_variable")
 
 
-def _orchestrator_rows(scenario):
-    from orchestrator import simulate
+def _shipped_parameters():
+    """{case: {"component.parameter": value}} of every shipped case: the scenario files and the
+    cases of the pushes spec (scenarios/sweeps/pushes.toml), as liftfmu loads them."""
+    from liftfmu.run import load
+    from liftfmu.sweep import load_spec
 
-    from liftfmu.export import comparable_scenario
+    cases = {p.stem: load(p) for p in SCENARIOS}
+    cases.update((c.name, c.scenario) for c in load_spec(ROOT / "scenarios" / "sweeps" / "pushes.toml").cases)
+    return {name: {f"{c}.{k}": v for c, values in scenario.parameters.items() for k, v in values.items()}
+            for name, scenario in cases.items()}
 
-    comparable = comparable_scenario(scenario)
-    comparable = comparable.with_experiment(output_interval=comparable.experiment.step).with_signals(SIGNALS)
-    result = simulate(comparable)
-    rows = np.zeros(len(result.time), dtype=[("time", float)] + [(s, float) for s in SIGNALS])
-    rows["time"] = result.time
-    for s in SIGNALS:
-        rows[s] = result.signals[s]
-    return rows[1:]  # Ecos's rows are at the end of each step (t = h, 2h, ...)
+
+def test_the_representative_set_sets_every_parameter_and_every_text_value_of_the_shipped_scenarios():
+    shipped = _shipped_parameters()
+    assert set(REPRESENTATIVE) <= set(shipped) and len(REPRESENTATIVE) == 8
+    chosen = [shipped[stem] for stem in REPRESENTATIVE]
+    names = set().union(*shipped.values())
+    assert names == set().union(*chosen), f"parameters no representative scenario sets: {names - set().union(*chosen)}"
+    texts = {(k, v) for values in shipped.values() for k, v in values.items() if isinstance(v, str)
+             and k != "operator.table_file"}
+    chosen_texts = {(k, v) for values in chosen for k, v in values.items() if isinstance(v, str)}
+    assert texts <= chosen_texts, f"text values no representative scenario uses: {texts - chosen_texts}"
+    assert any(v.get("operator.table_file") for v in chosen)  # a table profile, its file by absolute path
 
 
 @needs_ecos
-@pytest.mark.parametrize("scenario_path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
-def test_scenario_exported_to_ssp_runs_in_ecos_and_matches_the_orchestrator(scenario_path, tmp_path):
-    from orchestrator.compare import compare_results
+@pytest.mark.parametrize("stem", REPRESENTATIVE)
+def test_a_scenario_exported_to_ssp_runs_in_ecos_as_in_the_orchestrator(stem, scenario_ssp, scenario_reference):
     from orchestrator.engines.ecos import simulate_ssp_ecos
 
-    from liftfmu.export import export_ssp
-    from liftfmu.run import load
-
     require_ecos()
-    package, _ = export_ssp(scenario_path, tmp_path / f"{scenario_path.stem}.ssp")
-    ecos = simulate_ssp_ecos(package, variables=SIGNALS)
-    reference = _orchestrator_rows(load(scenario_path))
+    ecos = simulate_ssp_ecos(scenario_ssp(stem), variables=SIGNALS)
+    reference = scenario_reference(stem)
     assert len(ecos) == len(reference)
     np.testing.assert_allclose(ecos["time"], reference["time"], rtol=0, atol=1e-9)
-    comparison = compare_results(ecos, reference, SIGNALS, stop_time=float(reference["time"][-1]))
-    assert comparison.passed, f"{scenario_path.name}: Ecos outside the orchestrator's band:\n{comparison}"
+    assert_same_run(ecos, reference, SIGNALS, SAME_RUN_ATOL, stop_time=float(reference["time"][-1]),
+                    what=f"{stem} in Ecos")
+
+
+@pytest.mark.parametrize("stem", REPRESENTATIVE)
+def test_a_scenario_exported_to_ssp_runs_in_fmpys_ssp_simulator_as_in_the_orchestrator(stem, scenario_ssp,
+                                                                                       scenario_reference):
+    """fmpy's simulator reads the parameters from resources/parameters.ssv, Ecos from the
+    components' inline bindings: both places are checked on every representative scenario."""
+    from orchestrator.engines.fmpy_ssp import simulate_ssp_fmpy
+
+    result = simulate_ssp_fmpy(scenario_ssp(stem))
+    reference = scenario_reference(stem)
+    assert len(result) == len(reference)
+    np.testing.assert_allclose(result["time"], reference["time"], rtol=0, atol=1e-9)
+    assert_same_run(result, reference, SIGNALS, SAME_RUN_ATOL, stop_time=float(reference["time"][-1]),
+                    what=f"{stem} in fmpy's SSP simulator")
 
 
 @needs_ecos
-def test_the_default_scenario_runs_in_the_ecos_command_line_program(tmp_path):
-    """A non-Python host process: the ecos CLI, with libpython preloaded as docs/export.md says."""
+def test_a_scenario_runs_in_the_ecos_command_line_program_as_in_the_orchestrator(tmp_path, scenario_reference):
+    """A non-Python host process: the ecos CLI, with libpython preloaded as docs/export.md says;
+    the package written and run by the liftfmu commands; the table profile's String parameter
+    (a path) reaches the Operator through the CLI's --parameterSet."""
     require_ecos()
-    package = tmp_path / "default.ssp"
-    done = subprocess.run([sys.executable, "-m", "liftfmu", "ssp", str(ROOT / "scenarios" / "default.toml"),
+    package = tmp_path / f"{CLI_CASE}.ssp"
+    done = subprocess.run([sys.executable, "-m", "liftfmu", "ssp", str(ROOT / "scenarios" / f"{CLI_CASE}.toml"),
                            "--out", str(package)], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     out = tmp_path / "ecos_cli"
@@ -72,17 +134,76 @@ def test_the_default_scenario_runs_in_the_ecos_command_line_program(tmp_path):
 
     stored = read_result(out / "signals.csv")
     cli = {"time": stored.time, **stored.signals}
-    from liftfmu.run import load
-
-    reference = _orchestrator_rows(load(ROOT / "scenarios" / "default.toml"))
-    rows = np.zeros(len(cli["time"]), dtype=[("time", float)] + [(s, float) for s in ("plant.x", "plant.v")])
+    reference = scenario_reference(CLI_CASE)
+    rows = np.zeros(len(cli["time"]), dtype=[("time", float)] + [(s, float) for s in SIGNALS])
     rows["time"] = cli["time"]
-    for s in ("plant.x", "plant.v"):
+    for s in SIGNALS:
         rows[s] = cli[s]
-    from orchestrator.compare import compare_results
+    assert len(rows) == len(reference)
+    assert_same_run(rows, reference, SIGNALS, CLI_ATOL, stop_time=float(reference["time"][-1]),
+                    what=f"{CLI_CASE} in the Ecos CLI")
 
-    comparison = compare_results(rows, reference, ("plant.x", "plant.v"), stop_time=float(reference["time"][-1]))
-    assert comparison.passed, str(comparison)
+
+def _without_parameter(package, out, name):
+    """A copy of the SSP package with the binding of parameter ``name`` ("component.variable")
+    removed from both places that hold it: resources/parameters.ssv (which fmpy's SSP simulator
+    reads) and the component's inline parameter set in SystemStructure.ssd (which Ecos reads)."""
+    from lxml import etree
+    from orchestrator.ssp.layout import NS, SSV_NAME
+
+    component, variable = name.split(".", 1)
+    paths = {
+        "SystemStructure.ssd": (f"ssd:System/ssd:Elements/ssd:Component[@name='{component}']/ssd:ParameterBindings/"
+                                f"ssd:ParameterBinding/ssd:ParameterValues/ssv:ParameterSet/ssv:Parameters/"
+                                f"ssv:Parameter[@name='{variable}']"),
+        SSV_NAME: f"ssv:Parameters/ssv:Parameter[@name='{name}']",
+    }
+    removed = {}
+    with zipfile.ZipFile(package) as zin, zipfile.ZipFile(out, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename in paths:
+                root = etree.fromstring(data)
+                found = root.findall(paths[item.filename], NS)
+                for element in found:
+                    element.getparent().remove(element)
+                removed[item.filename] = len(found)
+                data = etree.tostring(root, xml_declaration=True, encoding="UTF-8")
+            zout.writestr(item, data)
+    assert removed == {"SystemStructure.ssd": 1, SSV_NAME: 1}, removed
+    return out
+
+
+@needs_ecos
+def test_a_package_missing_a_parameter_passes_the_band_but_fails_the_tight_check(scenario_ssp, scenario_reference,
+                                                                                  tmp_path):
+    """The default scenario's package without plant.m_patient: Ecos runs the Plant's default
+    patient, 80 kg instead of 130 kg. The cross-check band passes on every signal; the check of
+    two engines running the same algorithm at the same step fails, naming the signals."""
+    from orchestrator.compare import compare_results
+    from orchestrator.engines.ecos import simulate_ssp_ecos
+    from orchestrator.ssp.read import read_ssp_checked
+
+    require_ecos()
+    package = scenario_ssp("default")
+    assert read_ssp_checked(package).parameters["plant.m_patient"] == 130.0
+    stripped = _without_parameter(package, tmp_path / "default_without_m_patient.ssp", "plant.m_patient")
+    assert "plant.m_patient" not in read_ssp_checked(stripped).parameters
+    ecos = simulate_ssp_ecos(stripped, variables=SIGNALS)
+    reference = scenario_reference("default")
+    stop_time = float(reference["time"][-1])
+
+    comparison = compare_results(ecos, reference, SIGNALS, stop_time=stop_time)
+    assert comparison.passed, f"the band was expected to let the dropped parameter through:\n{comparison}"
+    deviations = over_bound(comparison, SAME_RUN_ATOL)
+    assert set(deviations) == set(SIGNALS), deviations
+    assert deviations["controller.F_motor"] > 50.0 and deviations["plant.x"] > 1e-3, deviations
+    with pytest.raises(AssertionError) as failure:
+        assert_same_run(ecos, reference, SIGNALS, SAME_RUN_ATOL, stop_time=stop_time, what="default without m_patient")
+    message = str(failure.value)
+    assert all(f"{s} (" in message for s in SIGNALS), message
+    # the package as exported passes the same check (test_a_scenario_exported_to_ssp_runs_in_ecos_as_in_the_
+    # orchestrator[default]): the failure is the dropped binding's
 
 
 def test_a_malformed_ssp_and_one_missing_its_fmu_give_clear_errors(tmp_path):
@@ -110,11 +231,12 @@ def test_a_malformed_ssp_and_one_missing_its_fmu_give_clear_errors(tmp_path):
     assert "Plant.fmu" in done.stderr and "Traceback" not in done.stderr, done.stderr
 
 
-@pytest.mark.parametrize("stem", ["default", "push30_variable_m130"])
-def test_the_closed_loop_as_one_container_fmu_validates_and_matches_the_orchestrator(stem, tmp_path):
+@pytest.mark.parametrize("stem", CONTAINER_CASES)
+def test_the_closed_loop_as_one_container_fmu_validates_and_matches_the_orchestrator(stem, tmp_path,
+                                                                                     scenario_reference):
+    """The container holds its parameters in its own configuration, a third way to carry them."""
     from fmpy import simulate_fmu
     from fmpy.validation import validate_fmu
-    from orchestrator.compare import compare_results
 
     from liftfmu.export import export_container
     from liftfmu.run import load
@@ -122,15 +244,14 @@ def test_the_closed_loop_as_one_container_fmu_validates_and_matches_the_orchestr
     scenario_path = ROOT / "scenarios" / f"{stem}.toml"
     container, _ = export_container(scenario_path, tmp_path / "FloorLift.fmu")
     assert validate_fmu(str(container)) == []
-    scenario = load(scenario_path)
-    exp = scenario.experiment
+    exp = load(scenario_path).experiment
     result = simulate_fmu(str(container), start_time=0.0, stop_time=exp.stop_time, step_size=exp.step,
                           output_interval=exp.step, output=list(SIGNALS))
-    reference = _orchestrator_rows(scenario)
+    reference = scenario_reference(stem)
     rows = result[np.isin(np.round(result["time"] / exp.step), np.round(reference["time"] / exp.step))]
     assert len(rows) == len(reference)
-    comparison = compare_results(rows, reference, SIGNALS, stop_time=float(reference["time"][-1]))
-    assert comparison.passed, f"{stem}: the container FMU outside the orchestrator's band:\n{comparison}"
+    assert_same_run(rows, reference, SIGNALS, SAME_RUN_ATOL, stop_time=float(reference["time"][-1]),
+                    what=f"{stem}: the container FMU")
 
 
 @needs_ecos
@@ -195,7 +316,7 @@ def test_the_ssp_export_can_carry_the_native_controller(tmp_path):
         names = zf.namelist()
     assert "resources/ControllerNative.fmu" in names and "resources/Controller.fmu" not in names
     ecos = simulate_ssp_ecos(package, variables=SIGNALS)
-    reference = _orchestrator_rows(load(ROOT / "scenarios" / "push30_variable_m130.toml"))  # the Python controller
+    reference = orchestrator_rows(load(ROOT / "scenarios" / "push30_variable_m130.toml"), SIGNALS)  # the Python controller
     comparison = compare_results(ecos, reference, SIGNALS, stop_time=float(reference["time"][-1]))
     assert comparison.passed, str(comparison)
     assert max(s.max_abs_deviation for s in comparison.signals) <= 1e-9

@@ -1,9 +1,27 @@
 """Jacobi and Gauss-Seidel agree on every shipped scenario; a run repeated is byte-identical.
 
-The agreement is the FMI cross-check band of fmpy.util.validate_result: a band around the
-reference (Gauss-Seidel, as shipped) 20 of 1000 resampled points wide and 10 % of the
-reference's range high; it returns the largest fraction of samples outside the band over
-the signals, and a result passes when that fraction is 0.
+The agreement is checked twice. First the FMI cross-check band of fmpy.util.validate_result:
+a band around the reference (Gauss-Seidel, as shipped) 20 of 1000 resampled points wide
+and 10 % of the reference's range high; it returns the largest fraction of samples outside
+the band over the signals, and a result passes when that fraction is 0. That band lets
+large errors through (a patient of 80 kg instead of 130 kg passes it on every signal), so
+second a bound derived from what the two algorithms do differently:
+
+Jacobi hands every input the value its source had at the start of the step; Gauss-Seidel
+(order operator, controller, plant, sensor) hands the inputs of a later component the
+values its predecessors just produced. Jacobi therefore adds one base step h of delay on
+the connections Gauss-Seidel closes within a step. A signal s then deviates by its change
+over one step, dy_s = max |y_s(t + h) - y_s(t)|, times the gain of the loop the delay sits
+in: max |y_jacobi - y_gauss_seidel| <= G_s dy_s. Measured on the 42 shipped scenarios
+(dy_s from the recorded samples: their change over an output interval scaled to h), the
+ratio is at most 1.01 for plant.x (the lift's position is one step late: the integral of a
+speed fed one step late), 3.4 for plant.v and 4.0 for controller.F_motor (the velocity
+loop's gain on its delayed speed feedback), 1.5 for operator.F_user (0 where the push is
+prescribed; the closed-loop caregiver reads x and v one step late) and 9.0 for sensor.a_v
+(a running RMS of accelerations, i.e. of second derivatives of the delayed motion; 2.3
+except in transfer_linear). :data:`LOOP_GAIN` is each measured ratio doubled (a margin of 2).
+A signal that never changes must not differ. And the two runs must differ (each ran with
+its own algorithm): on some recorded signal always, on plant.x wherever the lift moves.
 """
 
 from __future__ import annotations
@@ -18,6 +36,8 @@ from scenario_runs import MAIN_SIGNALS, REPEATED, SHIPPED, shipped_cases, struct
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 
 STEMS = list(shipped_cases())  # the scenario files and the cases of the pushes spec
+# signal -> G_s: twice the largest measured max |Jacobi - Gauss-Seidel| / (change over one step)
+LOOP_GAIN = {"plant.x": 2.0, "plant.v": 7.0, "operator.F_user": 3.0, "controller.F_motor": 8.0, "sensor.a_v": 18.0}
 
 
 def test_the_jacobi_copy_changes_only_the_algorithm(tmp_path):
@@ -64,3 +84,59 @@ def test_a_run_repeated_writes_the_same_signals_csv_byte_for_byte(shipped_runs, 
     m1 = shipped_runs[stem].metrics.to_dict()
     m2 = repeated_runs[stem].metrics.to_dict()
     assert m1 == m2
+
+
+
+def _change_over_one_step(run, name):
+    """The signal's largest change over one base step h, from the recorded samples (their change
+    over each output interval, scaled to h)."""
+    import numpy as np
+
+    y, t = np.asarray(run.signals[name], float), np.asarray(run.time, float)
+    return float(np.max(np.abs(np.diff(y)) * run.scenario.experiment.step / np.diff(t))) if len(y) > 1 else 0.0
+
+
+def _over_the_loop_gain_bound(gs, jac):
+    """{signal: why} for the MAIN_SIGNALS on which max |Jacobi - Gauss-Seidel| exceeds LOOP_GAIN x dy."""
+    import numpy as np
+
+    over = {}
+    for name, gain in LOOP_GAIN.items():
+        deviation = float(np.max(np.abs(np.asarray(jac.signals[name], float) - np.asarray(gs.signals[name], float))))
+        bound = gain * _change_over_one_step(gs, name)
+        if not deviation <= bound:
+            over[name] = f"{deviation:.3g} > {gain:g} x {bound / gain:.3g}"
+    return over
+
+
+@pytest.mark.parametrize("stem", STEMS)
+def test_jacobi_deviates_from_gauss_seidel_by_at_most_one_step_of_delay_times_the_loop_gain(shipped_runs,
+                                                                                            jacobi_runs, stem):
+    import numpy as np
+
+    gs, jac = shipped_runs[stem].result, jacobi_runs[stem].result
+    assert set(LOOP_GAIN) == set(MAIN_SIGNALS)
+    assert np.array_equal(gs.time, jac.time)
+    over = _over_the_loop_gain_bound(gs, jac)
+    assert not over, f"{stem}: Jacobi deviates from Gauss-Seidel by more than one step's change times the loop gain: {over}"
+
+    differ = [n for n in gs.signals if not np.array_equal(np.asarray(gs.signals[n]), np.asarray(jac.signals[n]))]
+    assert differ, f"{stem}: the Jacobi and Gauss-Seidel runs are identical on every signal: one algorithm ran twice"
+    if np.ptp(np.asarray(gs.signals["plant.x"], float)) > 0:
+        assert "plant.x" in differ, f"{stem}: the lift moves, yet plant.x is the same with both algorithms"
+
+
+def test_the_loop_gain_bound_fails_where_the_band_lets_a_wrong_patient_mass_through(shipped_runs, tmp_path):
+    """default in Jacobi with the patient at 80 kg instead of 130 kg: inside the band on every
+    signal, outside the loop-gain bound on the motor force (100 N off, where one step's delay
+    moves it by 18 N at most)."""
+    from liftfmu.run import run_scenario
+
+    gs = shipped_runs["default"].result
+    wrong = with_algorithm(next(p for p in SHIPPED if p.stem == "default"), "jacobi").with_parameters(
+        {"plant.m_patient": 80.0}, source="a wrong mass")
+    jac = run_scenario(wrong, out_dir=tmp_path / "wrong_mass", plot=False, build=False).result
+    stop_time = gs.scenario.experiment.stop_time
+    assert validate_result(structured(jac.time, jac.signals), structured(gs.time, gs.signals), stop_time) == 0
+    over = _over_the_loop_gain_bound(gs, jac)
+    assert "controller.F_motor" in over, over
