@@ -36,8 +36,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from export_helpers import (CLI_ATOL, SAME_RUN_ATOL, SIGNALS, assert_same_run, needs_ecos, orchestrator_rows,
-                            over_bound, require_ecos)
+from export_helpers import CLI_ATOL, SAME_RUN_ATOL, SIGNALS, assert_same_run, needs_ecos, over_bound, require_ecos
 
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 
@@ -217,7 +216,7 @@ def test_a_malformed_ssp_and_one_missing_its_fmu_give_clear_errors(tmp_path):
     assert "bad.ssp" in done.stderr and "not a zip" in done.stderr and "Traceback" not in done.stderr
 
     package = tmp_path / "p.ssp"
-    done = subprocess.run([sys.executable, "-m", "liftfmu", "ssp", str(ROOT / "scenarios" / "push30_linear_m130.toml"),
+    done = subprocess.run([sys.executable, "-m", "liftfmu", "ssp", str(ROOT / "scenarios" / "floor_linoleum_linear.toml"),
                            "--out", str(package)], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     stripped = tmp_path / "missing_fmu.ssp"
@@ -297,18 +296,17 @@ def test_the_controller_alone_in_ecos_reproduces_its_outputs_recorded_in_a_syste
 
 
 @needs_ecos
-def test_the_ssp_export_can_carry_the_native_controller(tmp_path):
+def test_the_ssp_export_can_carry_the_native_controller(tmp_path, scenario_reference):
     import zipfile
 
     from orchestrator.compare import compare_results
     from orchestrator.engines.ecos import simulate_ssp_ecos
 
     from liftfmu.export import export_ssp
-    from liftfmu.run import load
 
     require_ecos()
     scenario_path = tmp_path / "native.toml"
-    text = (ROOT / "scenarios" / "push30_variable_m130.toml").read_text()
+    text = (ROOT / "scenarios" / "floor_carpet_linear.toml").read_text()
     scenario_path.write_text(f'system = "{ROOT / "scenarios" / "systems" / "floor_lift.toml"}"\n' + text
                              + 'controller.implementation = "native"\n')
     package, _ = export_ssp(scenario_path, tmp_path / "native.ssp")
@@ -316,7 +314,7 @@ def test_the_ssp_export_can_carry_the_native_controller(tmp_path):
         names = zf.namelist()
     assert "resources/ControllerNative.fmu" in names and "resources/Controller.fmu" not in names
     ecos = simulate_ssp_ecos(package, variables=SIGNALS)
-    reference = orchestrator_rows(load(ROOT / "scenarios" / "push30_variable_m130.toml"), SIGNALS)  # the Python controller
+    reference = scenario_reference("floor_carpet_linear")  # the Python controller
     comparison = compare_results(ecos, reference, SIGNALS, stop_time=float(reference["time"][-1]))
     assert comparison.passed, str(comparison)
     assert max(s.max_abs_deviation for s in comparison.signals) <= 1e-9
