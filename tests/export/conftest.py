@@ -46,6 +46,29 @@ def scenario_ssp(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def engine_runs(scenario_ssp, tmp_path_factory):
+    """(stem, engine) -> that engine's run of the exported scenario, for every scenario of
+    test_scenarios_in_ecos.REPRESENTATIVE in Ecos's binding and in fmpy's SSP simulator: run
+    once per session, two at a time, on the executor the sweeps and the regression use."""
+    from orchestrator.executor import Job, run_jobs
+
+    from export_helpers import ECOS_MISSING, run_engine
+    from test_scenarios_in_ecos import REPRESENTATIVE, SIGNALS
+
+    engines = ("fmpy",) if ECOS_MISSING else ("ecos", "fmpy")
+    jobs = [Job(f"{stem}|{engine}", (str(scenario_ssp(stem)), engine, tuple(SIGNALS)))
+            for stem in REPRESENTATIVE for engine in engines]
+    out = {}
+
+    def on_result(got):
+        out[tuple(got.key.split("|"))] = got.value if got.ok else got.error
+
+    run_jobs(run_engine, jobs, on_result, workers=2, scratch_dir=tmp_path_factory.mktemp("engines") / "dask",
+             label="engines", progress=False)
+    return out
+
+
+@pytest.fixture(scope="session")
 def export_fmu_dir(tmp_path_factory):
     """Plant, Operator, Controller and ComfortSensor FMUs, built once for this session."""
     from liftfmu import build

@@ -129,3 +129,16 @@ def assert_agrees(result, reference, signals=COMPARED, max_abs=None, stop_time=S
         worst = max(s.max_abs_deviation for s in comparison.signals)
         assert worst <= max_abs, f"max |deviation| {worst:.3g} > {max_abs:.3g}:\n{comparison}"
     return comparison
+
+
+def run_engine(argument):
+    """One exported package in one engine, in a worker process of orchestrator.executor:
+    (package path, "ecos" | "fmpy", signals) -> the engine's structured array."""
+    package, engine, signals = argument
+    if engine == "ecos":
+        from orchestrator.engines.ecos import simulate_ssp_ecos
+
+        return simulate_ssp_ecos(package, variables=list(signals))
+    from orchestrator.engines.fmpy_ssp import simulate_ssp_fmpy
+
+    return simulate_ssp_fmpy(package)

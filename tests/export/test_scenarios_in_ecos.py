@@ -88,11 +88,10 @@ def test_the_representative_set_sets_every_parameter_and_every_text_value_of_the
 
 @needs_ecos
 @pytest.mark.parametrize("stem", REPRESENTATIVE)
-def test_a_scenario_exported_to_ssp_runs_in_ecos_as_in_the_orchestrator(stem, scenario_ssp, scenario_reference):
-    from orchestrator.engines.ecos import simulate_ssp_ecos
-
+def test_a_scenario_exported_to_ssp_runs_in_ecos_as_in_the_orchestrator(stem, engine_runs, scenario_reference):
     require_ecos()
-    ecos = simulate_ssp_ecos(scenario_ssp(stem), variables=SIGNALS)
+    ecos = engine_runs[stem, "ecos"]
+    assert not isinstance(ecos, str), f"{stem}: the Ecos run failed: {ecos}"
     reference = scenario_reference(stem)
     assert len(ecos) == len(reference)
     np.testing.assert_allclose(ecos["time"], reference["time"], rtol=0, atol=1e-9)
@@ -101,13 +100,12 @@ def test_a_scenario_exported_to_ssp_runs_in_ecos_as_in_the_orchestrator(stem, sc
 
 
 @pytest.mark.parametrize("stem", REPRESENTATIVE)
-def test_a_scenario_exported_to_ssp_runs_in_fmpys_ssp_simulator_as_in_the_orchestrator(stem, scenario_ssp,
+def test_a_scenario_exported_to_ssp_runs_in_fmpys_ssp_simulator_as_in_the_orchestrator(stem, engine_runs,
                                                                                        scenario_reference):
     """fmpy's simulator reads the parameters from resources/parameters.ssv, Ecos from the
     components' inline bindings: both places are checked on every representative scenario."""
-    from orchestrator.engines.fmpy_ssp import simulate_ssp_fmpy
-
-    result = simulate_ssp_fmpy(scenario_ssp(stem))
+    result = engine_runs[stem, "fmpy"]
+    assert not isinstance(result, str), f"{stem}: the fmpy run failed: {result}"
     reference = scenario_reference(stem)
     assert len(result) == len(reference)
     np.testing.assert_allclose(result["time"], reference["time"], rtol=0, atol=1e-9)

@@ -55,3 +55,13 @@ def jacobi_runs(tmp_path_factory) -> Runs:
 def repeated_runs(tmp_path_factory) -> Runs:
     """The REPEATED scenarios once more, as shipped, into other folders."""
     return _run_all(tmp_path_factory, "repeat", REPEATED)
+
+
+@pytest.fixture(scope="session")
+def native_runs(tmp_path_factory) -> Runs:
+    """Every shipped case with controller.implementation = "native" (the C controller), two at a time."""
+    base = tmp_path_factory.mktemp("native")
+    cases = {name: scenario.with_implementation("controller", "native", source="the native controller")
+             for name, scenario in shipped_cases().items()}
+    dirs = {name: base / name for name in cases}
+    return Runs(run_many([(name, scenario, dirs[name]) for name, scenario in cases.items()]), dirs)

@@ -2,7 +2,8 @@
 on every shipped case (the scenario files and the cases of the pushes spec: the regression cases).
 
 The Python half is the session's run of each case (``shipped_runs``); the native half is the
-same scenario value with ``controller.implementation = "native"`` (Scenario.with_implementation).
+same scenario value with ``controller.implementation = "native"`` (Scenario.with_implementation),
+run for every case by the ``native_runs`` fixture.
 """
 
 import numpy as np
@@ -19,11 +20,9 @@ TOLERANCE = 1e-9
 
 
 @pytest.mark.parametrize("name", list(shipped_cases()))
-def test_native_controller_matches_the_python_controller_in_the_loop(shipped_runs, name):
-    from orchestrator import simulate
-
+def test_native_controller_matches_the_python_controller_in_the_loop(shipped_runs, native_runs, name):
     python = shipped_runs[name].result
-    native = simulate(shipped_cases()[name].with_implementation("controller", "native", source="the native controller"))
+    native = native_runs[name].result
     assert native.fmus["controller"]["path"].endswith("ControllerNative.fmu")
     assert python.fmus["controller"]["sha256"] != native.fmus["controller"]["sha256"]
     for signal in CONTROLLER_OUTPUTS + ("plant.x", "plant.v", "sensor.a_v"):

@@ -31,27 +31,37 @@ def liftfmu(work: Path, args, name: str):
     return sorted(p.name for p in scratch.iterdir())
 
 
-COMMANDS = [  # (name, arguments, what it was asked to write); in order: later ones use earlier outputs
-    ("build", ["build", "--native", "--out", "{w}/fmus"], ["fmus/Plant.fmu", "fmus/ControllerNative.fmu"]),
-    ("validate", ["validate", "--dir", "{w}/fmus"], []),
-    ("run", ["run", SCENARIO, "--out", "{w}/run"], ["run/signals.csv", "run/plot.png"]),
-    ("plot", ["plot", "{w}/run", "--out", "{w}/again.png"], ["again.png"]),
-    ("list", ["list"], []),
-    ("ssp", ["ssp", SCENARIO, "--out", "{w}/lift.ssp"], ["lift.ssp"]),
-    ("ssp-run-ecos", ["ssp-run", "{w}/lift.ssp", "--engine", "ecos", "--out", "{w}/ecos"], ["ecos/signals.csv"]),
-    ("ssp-run-ecos-cli", ["ssp-run", "{w}/lift.ssp", "--engine", "ecos-cli", "--out", "{w}/cli"], ["cli/signals.csv"]),
-    ("ssp-run-fmpy", ["ssp-run", "{w}/lift.ssp", "--engine", "fmpy", "--out", "{w}/fmpy"], ["fmpy/signals.csv"]),
-    ("container", ["container", SCENARIO, "--out", "{w}/lift.fmu"], ["lift.fmu"]),
-    ("regress", ["regress", "scenarios/push30_linear_m130", "fmus/Controller", "--no-plots"], []),
-    ("bench", ["bench", "--stop-time", "1", "--repeat", "1"], []),
+# chains of (name, arguments, what it was asked to write): a chain's later commands use what its
+# earlier ones wrote; the chains are independent and run two at a time
+CHAINS = [
+    [("build", ["build", "--native", "--out", "{w}/fmus"], ["fmus/Plant.fmu", "fmus/ControllerNative.fmu"]),
+     ("validate", ["validate", "--dir", "{w}/fmus"], [])],
+    [("run", ["run", SCENARIO, "--out", "{w}/run"], ["run/signals.csv", "run/plot.png"]),
+     ("plot", ["plot", "{w}/run", "--out", "{w}/again.png"], ["again.png"]),
+     ("list", ["list"], [])],
+    [("ssp", ["ssp", SCENARIO, "--out", "{w}/lift.ssp"], ["lift.ssp"]),
+     ("ssp-run-ecos", ["ssp-run", "{w}/lift.ssp", "--engine", "ecos", "--out", "{w}/ecos"], ["ecos/signals.csv"]),
+     ("ssp-run-ecos-cli", ["ssp-run", "{w}/lift.ssp", "--engine", "ecos-cli", "--out", "{w}/cli"], ["cli/signals.csv"]),
+     ("ssp-run-fmpy", ["ssp-run", "{w}/lift.ssp", "--engine", "fmpy", "--out", "{w}/fmpy"], ["fmpy/signals.csv"])],
+    [("container", ["container", SCENARIO, "--out", "{w}/lift.fmu"], ["lift.fmu"])],
+    [("regress", ["regress", "scenarios/push30_linear_m130", "fmus/Controller", "--no-plots"], [])],
+    [("bench", ["bench", "--stop-time", "1", "--repeat", "1"], [])],
 ]
 
 
-def test_no_command_leaves_anything_in_its_temporary_directory(tmp_path):
+def _chain(work: Path, chain):
     problems = []
-    for name, args, written in COMMANDS:  # in order: later commands use what earlier ones wrote
-        left = liftfmu(tmp_path, [str(a).format(w=tmp_path) for a in args], name)
+    for name, args, written in chain:
+        left = liftfmu(work, [str(a).format(w=work) for a in args], name)
         if left:
             problems.append(f"liftfmu {name} left {left}")
-        problems += [f"liftfmu {name} did not write {rel}" for rel in written if not (tmp_path / rel).is_file()]
+        problems += [f"liftfmu {name} did not write {rel}" for rel in written if not (work / rel).is_file()]
+    return problems
+
+
+def test_no_command_leaves_anything_in_its_temporary_directory(tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=2) as pool:  # each command is a process of its own
+        problems = [p for found in pool.map(lambda chain: _chain(tmp_path, chain), CHAINS) for p in found]
     assert not problems, "\n".join(problems)
