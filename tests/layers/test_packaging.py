@@ -12,7 +12,8 @@ ROOT = Path(__file__).resolve().parents[2]
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 # distribution name (as pyproject declares it) -> the top-level module it installs
 IMPORT_NAME = {"import-linter": "importlinter", "pytest-xdist": "xdist", "tbb": None}
-LOCAL = {"liftfmu", "orchestrator", "tests", "scenario_runs", "export_helpers", "fmi_driver", "bare_host"}
+# the project's own packages, and the test modules that import each other by name (pytest's rootdir-relative paths)
+LOCAL = {"liftfmu", "orchestrator", "tests"} | {p.stem for p in (ROOT / "tests").rglob("*.py")}
 
 
 def _dist(requirement: str) -> str:
