@@ -16,7 +16,6 @@ metrics and a plot are written beside the signals.
 from __future__ import annotations
 
 import json
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Dict, Mapping, Optional, Sequence
@@ -24,6 +23,7 @@ from typing import Any, Dict, Mapping, Optional, Sequence
 from orchestrator import RunError, Scenario, load_scenario, simulate
 from orchestrator.errors import ConfigError, ScenarioError
 from orchestrator.files import atomic_write
+from orchestrator.formats.tomlfile import read_toml
 from orchestrator.system import fmu_info
 
 from . import metrics as _metrics
@@ -113,10 +113,9 @@ def shipped_scenarios(folder: Path):
     out = []
     for path in sorted(Path(folder).glob("*.toml")):
         try:
-            with open(path, "rb") as f:
-                data = tomllib.load(f)
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            out.append((path, f"(unreadable: {exc})"))
+            data = read_toml(path, "scenario file")
+        except ConfigError as exc:
+            out.append((path, f"(unreadable: {exc.problems[0]})"))
             continue
         if "experiment" in data:
             out.append((path, data.get("description", "")))

@@ -32,7 +32,6 @@ import json
 import math
 import random
 import re
-import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
@@ -41,6 +40,7 @@ from orchestrator import InstancePool, RunError, Scenario
 from orchestrator.errors import ConfigError, ScenarioError
 from orchestrator.executor import Job, JobResult, check_address, run_jobs
 from orchestrator.files import atomic_write, sha256_file
+from orchestrator.formats.tomlfile import read_toml
 from orchestrator.results import write_results
 from orchestrator.system import fmu_info
 
@@ -137,15 +137,7 @@ def load_spec(spec, build: bool = True) -> Sweep:
         path = Path(spec).resolve()
         where = str(path)
         folder = path.parent
-        try:
-            with open(path, "rb") as f:
-                data = tomllib.load(f)
-        except FileNotFoundError:
-            raise SpecError([f"{where}: no such file"]) from None
-        except tomllib.TOMLDecodeError as exc:
-            raise SpecError([f"{where}: not valid TOML: {exc}"]) from None
-        except OSError as exc:
-            raise SpecError([f"{where}: cannot be read ({exc.strerror or exc})"]) from None
+        data = read_toml(path, "sweep spec", SpecError)
     problems: List[str] = []
     for key in data:
         if key not in SPEC_KEYS:
@@ -305,33 +297,31 @@ def _values_block(block, at, problems):
     return None if values is None else ([key], [{key: v} for v in values])
 
 
-def _grid_block(block, at, problems):
-    table = block["grid"]
+def _lists(block, kind: str, allowed: str, at, problems) -> Optional[Dict[str, list]]:
+    """key -> its list of values, of a ``grid`` or ``zip`` table; None (problems said) when bad."""
+    table = block[kind]
     if not isinstance(table, dict) or not table:
-        problems.append(f"{at}.grid: must be a table of arrays, key -> values")
+        problems.append(f"{at}.{kind}: must be {allowed}")
         return None
     lists = {}
     for key, values in _flat(table):
-        got = _list_of_values(values, f"{at}.grid.{key}", problems)
+        got = _list_of_values(values, f"{at}.{kind}.{key}", problems)
         if got is not None:
             lists[key] = got
-    if len(lists) != len(_flat(table)):
+    return lists if len(lists) == len(_flat(table)) else None
+
+
+def _grid_block(block, at, problems):
+    lists = _lists(block, "grid", "a table of arrays, key -> values", at, problems)
+    if lists is None:
         return None
     keys = list(lists)
     return keys, [dict(zip(keys, combo)) for combo in itertools.product(*lists.values())]
 
 
 def _zip_block(block, at, problems):
-    table = block["zip"]
-    if not isinstance(table, dict) or not table:
-        problems.append(f"{at}.zip: must be a table of arrays of one length, key -> values")
-        return None
-    lists = {}
-    for key, values in _flat(table):
-        got = _list_of_values(values, f"{at}.zip.{key}", problems)
-        if got is not None:
-            lists[key] = got
-    if len(lists) != len(_flat(table)):
+    lists = _lists(block, "zip", "a table of arrays of one length, key -> values", at, problems)
+    if lists is None:
         return None
     lengths = {k: len(v) for k, v in lists.items()}
     if len(set(lengths.values())) != 1:

@@ -37,12 +37,12 @@ from __future__ import annotations
 
 import copy
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 from .errors import ScenarioError, SystemFileError, listing, suggest
+from .formats.tomlfile import read_toml
 from .values import allowed as _allowed, check_value, parse_literal
 from .system import FmuInfo, Provide, System, load_system, resolve_variable, split_reference, unknown_keys
 
@@ -334,16 +334,7 @@ def load_scenario(path, default_system=None, checks: Optional[Check] = None,
     a changed scenario (``with_*``) is checked again by the same hooks.
     """
     path = Path(path).resolve()
-    f = str(path)
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ScenarioError([f"{f}: no such file"]) from None
-    except tomllib.TOMLDecodeError as e:
-        raise ScenarioError([f"{f}: not valid TOML: {e}"]) from None
-    except OSError as e:  # a folder, no permission
-        raise ScenarioError([f"{f}: cannot be read as a scenario file ({e.strerror or e})"]) from None
+    data = read_toml(path, "scenario file", ScenarioError)
     hooks = Hooks(default_system=Path(default_system).resolve() if default_system is not None else None,
                   checks=checks, implementations=implementations, provide=provide, component_check=component_check)
     return validate(data, path, hooks)

@@ -17,13 +17,13 @@ A system file is TOML::
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Dict, List, Mapping, Optional, Tuple
 
 import fmpy
 
+from .formats.tomlfile import read_toml
 from .errors import SystemFileError, listing, suggest
 
 _SYSTEM_KEYS = ("description", "components", "connections", "order")
@@ -182,19 +182,6 @@ def resolve_variable(ref: str, components: Mapping[str, Optional[FmuInfo]], wher
     return comp, info.variables[var]
 
 
-def _read_toml(path: Path, problems: List[str]) -> Optional[dict]:
-    try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
-    except FileNotFoundError:
-        problems.append(f"{path}: no such file")
-    except tomllib.TOMLDecodeError as e:
-        problems.append(f"{path}: not valid TOML: {e}")
-    except OSError as e:
-        problems.append(f"{path}: cannot be read: {e}")
-    return None
-
-
 def unknown_keys(table: Mapping, allowed, where: str, problems: List[str]) -> None:
     for key in table:
         if key not in allowed:
@@ -220,9 +207,7 @@ def load_system(path, provide: Optional[Provide] = None, fmus: Optional[Mapping[
     fmus = dict(fmus or {})
     path = Path(path).resolve()
     problems: List[str] = []
-    data = _read_toml(path, problems)
-    if data is None:
-        raise SystemFileError(problems)
+    data = read_toml(path, "system file", SystemFileError)
     f = str(path)
     unknown_keys(data, _SYSTEM_KEYS, f"{f}: ", problems)
 

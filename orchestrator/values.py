@@ -8,15 +8,16 @@
   shortest string that reads back to the same double, Integer in decimal, Boolean
   ``true``/``false``, String as is.
 - :func:`parse_literal`: a value typed on a command line (``--set plant.m_patient=150``).
+
+A variable here is anything with ``type``, ``min``, ``max`` and ``unit`` (an
+:class:`orchestrator.system.VariableInfo`): this module imports nothing of the orchestrator,
+so that the file formats can use it.
 """
 
 from __future__ import annotations
 
 import math
 from typing import Any, Optional
-
-from .system import VariableInfo
-
 
 INT32_MIN, INT32_MAX = -2**31, 2**31 - 1  # the range of fmi2Integer
 
@@ -25,7 +26,7 @@ def _is_number(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
-def allowed(var: VariableInfo) -> str:
+def allowed(var) -> str:
     """What a variable accepts, in words."""
     if var.type == "Boolean":
         return "true or false"
@@ -44,7 +45,7 @@ def allowed(var: VariableInfo) -> str:
     return f"{kind} in [{lo}, {hi}]{unit}"
 
 
-def check_value(var: VariableInfo, value: Any) -> Optional[str]:
+def check_value(var, value: Any) -> Optional[str]:
     """'<what is wrong>; <what is allowed>' when value does not fit var's type and range, else None.
 
     Boolean: a bool only (not 0 or 1). Integer: an int, not a bool, within 32 bits
