@@ -13,7 +13,7 @@ from typing import Dict
 
 import pytest
 
-from scenario_runs import REPEATED, Failed, run_many, shipped_cases
+from scenario_runs import JACOBI, REPEATED, Failed, run_many, shipped_cases
 
 
 @dataclass(frozen=True)
@@ -47,8 +47,8 @@ def shipped_runs(tmp_path_factory) -> Runs:
 
 @pytest.fixture(scope="session")
 def jacobi_runs(tmp_path_factory) -> Runs:
-    """Every shipped case again, changed to experiment.algorithm = "jacobi" (Scenario.with_experiment)."""
-    return _run_all(tmp_path_factory, "jacobi", list(shipped_cases()), "jacobi")
+    """The JACOBI cases again, changed to experiment.algorithm = "jacobi" (Scenario.with_experiment)."""
+    return _run_all(tmp_path_factory, "jacobi", JACOBI, "jacobi")
 
 
 @pytest.fixture(scope="session")

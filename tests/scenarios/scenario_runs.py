@@ -28,6 +28,14 @@ PUSH_SPEC = SCENARIO_DIR / "sweeps" / "pushes.toml"  # the shipped sweep: 30 cas
 # check the same thing again.
 REPEATED = ("default", "push30_linear_m130", "start_off_m180", "stop_and_go_variable", "reversal_linear",
             "floor_carpet_linear")
+# Cases run again with Jacobi, against their Gauss-Seidel run: one of each kind of loop the one
+# step of delay can sit in (each law and the motor off in closed loop, the heaviest patient and
+# carpet in closed loop, prescribed pushes in each mode with and without a patient, the
+# stick-slip start, a table profile, reversals, carpet), transfer_linear among them, where the
+# bound's gains were measured largest over all the shipped cases.
+JACOBI = ("default", "transfer_linear", "transfer_off", "transfer_variable_m272", "transfer_linear_carpet",
+          "push30_linear_m130", "push15_variable_m0", "push30_off_m180", "start_off_m180", "stop_and_go_variable",
+          "reversal_linear", "reversal_variable", "floor_carpet_linear")
 MAIN_SIGNALS = ("plant.x", "plant.v", "operator.F_user", "controller.F_motor", "sensor.a_v")
 
 

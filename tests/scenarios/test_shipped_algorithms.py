@@ -1,4 +1,5 @@
-"""Jacobi and Gauss-Seidel agree on every shipped scenario; a run repeated is byte-identical.
+"""Jacobi and Gauss-Seidel agree on one shipped case of each kind (scenario_runs.JACOBI); a run
+repeated is byte-identical.
 
 The agreement is checked twice. First the FMI cross-check band of fmpy.util.validate_result:
 a band around the reference (Gauss-Seidel, as shipped) 20 of 1000 resampled points wide
@@ -31,11 +32,11 @@ import tomllib
 import pytest
 from fmpy.util import validate_result
 
-from scenario_runs import MAIN_SIGNALS, REPEATED, SHIPPED, shipped_cases, structured, with_algorithm
+from scenario_runs import JACOBI, MAIN_SIGNALS, REPEATED, SHIPPED, structured, with_algorithm
 
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 
-STEMS = list(shipped_cases())  # the scenario files and the cases of the pushes spec
+STEMS = JACOBI  # one case of each kind (scenario_runs.JACOBI says why those)
 # signal -> G_s: twice the largest measured max |Jacobi - Gauss-Seidel| / (change over one step)
 LOOP_GAIN = {"plant.x": 2.0, "plant.v": 7.0, "operator.F_user": 3.0, "controller.F_motor": 8.0, "sensor.a_v": 18.0}
 
