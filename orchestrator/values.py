@@ -91,13 +91,10 @@ def parse_value(text: str, type_: str) -> Any:
 
 
 def parse_literal(text: str, type_: str) -> Any:
-    """A command-line literal as a value of an FMI type (ValueError when it does not read)."""
-    if type_ == "Real":
-        return float(text)
-    if type_ == "Integer":
-        return int(text)
+    """A command-line literal as a value of an FMI type (ValueError when it does not read):
+    :func:`parse_value`, stricter on Booleans (only true, false, 1 or 0, in any case)."""
     if type_ == "Boolean":
-        if text.strip().lower() not in ("true", "false", "1", "0"):
+        text = text.strip().lower()
+        if text not in ("true", "false", "1", "0"):
             raise ValueError(text)
-        return text.strip().lower() in ("true", "1")
-    return text
+    return parse_value(text, type_)
