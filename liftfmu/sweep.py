@@ -553,18 +553,7 @@ def files_of(scenario: Scenario) -> Dict[str, str]:
             value = scenario.parameters.get(comp.name, {}).get(var.name)
             if var.file and isinstance(value, str) and value.strip():
                 paths.append(Path(value))
-    return {str(p): _digest(p) for p in paths}
-
-
-_DIGESTS: Dict[Tuple[str, int, int], str] = {}  # (path, size, mtime_ns) -> sha256, in each process
-
-
-def _digest(path: Path) -> str:
-    st = path.stat()
-    key = (str(path), st.st_size, st.st_mtime_ns)
-    if key not in _DIGESTS:
-        _DIGESTS[key] = sha256_file(path)
-    return _DIGESTS[key]
+    return {str(p): sha256_file(p) for p in paths}
 
 
 _POOL: Optional[InstancePool] = None  # this process's instances, kept from case to case
@@ -597,7 +586,7 @@ def run_case_fresh(case: CaseRun) -> CaseOutput:
 def _run_case(case: CaseRun, pool: Optional[InstancePool]) -> CaseOutput:
     for path, sha in case.files.items():
         try:
-            got = _digest(Path(path))
+            got = sha256_file(Path(path))
         except OSError as exc:
             raise FileNotFoundError(f"{path}: not found on this worker ({exc.strerror or exc}); a worker needs the "
                                     "FMUs and table files at the same paths as the client (docs/sweeps.md)") from None

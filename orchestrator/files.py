@@ -13,12 +13,23 @@ import tempfile
 from pathlib import Path
 
 
+_DIGESTS = {}  # (path, inode, size, mtime_ns) -> sha256, in this process
+
+
 def sha256_file(path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+    """The sha256 of a file's content, read once per process while the file is unchanged (the same
+    inode, size and modification time: a file replaced, as atomic_file replaces it, is read again)."""
+    path = Path(path).resolve()
+    st = path.stat()
+    key = (str(path), st.st_ino, st.st_size, st.st_mtime_ns)
+    digest = _DIGESTS.get(key)
+    if digest is None:
+        h = hashlib.sha256()
+        with open(path, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+        digest = _DIGESTS[key] = h.hexdigest()
+    return digest
 
 
 @contextlib.contextmanager
